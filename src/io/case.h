@@ -1,0 +1,89 @@
+/* case.h - one scene, as read from a case file (INI) and --set overrides.
+ *
+ * The single options table (options.c) lists every key: section.name, type,
+ * default, unit, valid range, one-line help, and the field of tp_case it
+ * fills. The parser, --set, `tubepath help keys` and the README's key
+ * reference all come from that table. Parsing errors name the file, the
+ * line, the key and what is allowed, and return TP_ERR_INPUT (exit status 2)
+ * before any work starts.
+ */
+#ifndef TP_CASE_H
+#define TP_CASE_H
+
+#include <stdio.h>
+
+#include "core/core.h"
+
+enum { TP_SCENE_PRESSURIZE = 0, TP_SCENE_BEND = 1 };
+enum { TP_SOLVER_NEWTON = 0, TP_SOLVER_CG = 1 };
+enum { TP_INDEF_SHIFT = 0, TP_INDEF_STOP = 1 };
+enum { TP_HANDS_DURING_RAMP = 0,   /* pressurize with the hands on at theta = 0 */
+       TP_HANDS_AFTER_RAMP = 1 };  /* reference protocol: hands off while pressurizing */
+
+typedef struct tp_case {
+    char name[128];          /* case name (file stem unless set) */
+    char source[1024];       /* case file path ("" for defaults only) */
+    /* [geometry] */
+    double R0_um;            /* physical radius, used for unit conversion */
+    double L_over_R0;        /* body length L0 / R0 */
+    /* [mesh] */
+    double edge;             /* target edge length / R0 (used when nvert = 0) */
+    long nvert;              /* target vertex count (0: use edge) */
+    int align;               /* TP_ALIGN_* */
+    /* [material] */
+    double E_MPa, t_nm;      /* 3D modulus and thickness (physical) */
+    double alpha;            /* dimensionless thickness; > 0 overrides E/t */
+    double lid_factor;       /* lid reinforcement (multiplies ks, kb on lids) */
+    int rim_stiff;           /* rim hinges stiff (1) or free (0) */
+    /* [pressure] */
+    int pressure_on;
+    double p_atm;            /* target pressure (physical) */
+    double p_hat;            /* target p R0 / (E t); > 0 overrides p_atm */
+    int p_steps;             /* ramp steps */
+    /* [hands] */
+    int hands_on;
+    double K_tau;
+    int hands_protocol;      /* TP_HANDS_* */
+    /* [cm] */
+    int cm_on;
+    double K_cm;
+    /* [protocol] */
+    int scene;               /* TP_SCENE_* */
+    double theta_max_deg;    /* bending: largest lid target angle */
+    int max_steps;           /* continuation: step cap */
+    double kappa_max;        /* continuation: stop at this K_hat */
+    double ds0, ds_min, ds_max; /* continuation step (degrees of theta-equivalent arc length) */
+    /* [solver] */
+    int solver;              /* TP_SOLVER_* */
+    double ftol;             /* RMS force per vertex, dimensionless (units Y R0) */
+    double xtol;             /* RMS step per vertex / R0 */
+    int maxiter;             /* Newton iterations (CG: x 100) */
+    int indefinite;          /* TP_INDEF_*: shifted Newton or report and stop */
+    /* [analysis] */
+    int eigen_on;            /* eigenpairs at each point */
+    int nev;                 /* eigenpairs wanted */
+    double eig_tol;
+    double event_tol;        /* relative tolerance on theta of located events */
+    /* [output] */
+    char outdir[1024];       /* run directory ("" -> runs/<name>) */
+    int write_states;        /* final/event states as VTU */
+    int write_hessian;       /* MatrixMarket Hessian at the final point */
+    int threads;             /* OpenMP threads (0: runtime default) */
+} tp_case;
+
+/* Defaults from the options table. */
+void tp_case_defaults(tp_case *c);
+/* Reads an INI file into c (on top of what c already holds). */
+int tp_case_read(tp_case *c, const char *path);
+/* Applies "section.key=value" (or "key=value" when the key is unique). */
+int tp_case_set(tp_case *c, const char *assignment);
+/* Cross-field checks (L0 >= 2 R0, edge < R0, pressure within the lattice's
+ * validity...), run after all overrides. */
+int tp_case_validate(const tp_case *c);
+/* The options table, printed as text (help keys) or as a Markdown table. */
+void tp_case_print_keys(FILE *f, int markdown);
+/* Writes the values of every key as JSON object members into a cJSON object
+ * (void * to keep cJSON out of this header). */
+void tp_case_to_json(const tp_case *c, void *cjson_object);
+
+#endif

@@ -1,0 +1,83 @@
+/* linalg.h - the Hessian: a fixed block-sparse pattern, its CHOLMOD
+ * factorization (analyze once, factorize many), low-rank terms applied by
+ * Sherman-Morrison-Woodbury, inertia, and the ARPACK shift-invert driver.
+ *
+ * The matrix represented is, on the full 3 nv coordinates,
+ *     H = sum of 3x3 blocks (pattern: diagonal, mesh edges, hinge-opposite
+ *         pairs) + sum_r c_r u_r u_r^T
+ * restricted to the free coordinates: the 3 coordinates of one vertex (the
+ * "fixed vertex") are removed, which takes the three translation zero modes
+ * out without changing any equilibrium (the energy is translation invariant,
+ * so the total force vanishes and the force on the removed vertex is minus
+ * the sum of the others: zero when they are zero).
+ *
+ * Block storage: block b covers rows 3i..3i+2 and columns 3j..3j+2 with
+ * i <= j, stored row-major as 9 doubles. A term adding a block for (i, j) with
+ * i > j adds its transpose to block (j, i). Diagonal blocks are stored full.
+ */
+#ifndef TP_LINALG_H
+#define TP_LINALG_H
+
+#include "mesh/mesh.h"
+
+typedef struct tp_hess tp_hess;
+
+enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky: fast, tells posdef only */
+       TP_FACTOR_LDLT = 1 }; /* simplicial LDL^T: gives the inertia */
+
+typedef struct tp_factor_info {
+    int posdef;     /* 1 if H + shift I (restricted) is positive definite */
+    int neg;        /* number of negative eigenvalues of H + shift I; -1 if unknown (LLT failed) */
+    long nnzL;      /* nonzeros of the factor */
+    int minor;      /* failing column of a non-posdef LLT, else n */
+} tp_factor_info;
+
+/* Builds the block pattern from the mesh (diagonal, edges, hinge-opposite
+ * pairs), the CSC pattern of the free coordinates and its CHOLMOD symbolic
+ * analysis. max_rank bounds the number of low-rank terms. */
+tp_hess *tp_hess_create(const tp_mesh *m, int fixed_vertex, int max_rank);
+void tp_hess_free(tp_hess **H);
+
+int tp_hess_n(const tp_hess *H);            /* free coordinates: 3 nv - 3 */
+int tp_hess_fixed_vertex(const tp_hess *H);
+int tp_hess_nblocks(const tp_hess *H);
+/* Index of block (i, j), i <= j, or -1 if (i, j) is not in the pattern. */
+int tp_hess_block_index(const tp_hess *H, int i, int j);
+double *tp_hess_blocks(tp_hess *H);         /* 9 * nblocks values */
+void tp_hess_zero(tp_hess *H);              /* blocks and low-rank terms */
+/* H += c u u^T, u of length 3 nv (copied). gauge = 1 marks a term that fixes
+ * a gauge mode rather than physics (reported separately, deflated in eigen
+ * solves). Returns TP_OK or TP_ERR_INTERNAL when max_rank is exceeded. */
+int tp_hess_add_lowrank(tp_hess *H, const double *u, double c, int gauge);
+
+/* Factors H + shift I on the free coordinates (values copied from the
+ * blocks into the CSC matrix, then CHOLMOD numeric factorization). With
+ * low-rank terms, the sparse part A is factored and the inertia of the full
+ * matrix follows from Haynsworth's additivity:
+ *   neg(A + U C U^T) = neg(A) + pos(C^-1 + U^T A^-1 U) - rank.
+ * Returns TP_OK whenever the factorization ran (posdef or not, see info);
+ * an error only for memory/internal failures. */
+int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info);
+/* Solves (H + shift I) x = b with the last factorization (SMW for the
+ * low-rank part). b and x have length 3 nv; the fixed vertex's entries of b
+ * are ignored and those of x set to 0. x may alias b. */
+int tp_hess_solve(tp_hess *H, const double *b, double *x);
+/* y = H x over the full 3 nv coordinates (blocks + low-rank, no shift). */
+void tp_hess_matvec(const tp_hess *H, const double *x, double *y);
+/* Writes the free-coordinate matrix (blocks + low rank expanded densely only
+ * if rank 0; otherwise the sparse part and the low-rank vectors in a second
+ * file path.lowrank) in MatrixMarket coordinate symmetric format. */
+int tp_hess_write_mm(const tp_hess *H, const char *path);
+
+/* The k smallest eigenpairs of H (full matrix including low-rank terms) by
+ * ARPACK dsaupd/dseupd in shift-invert mode around sigma, with the vectors of
+ * `defl` (ndefl columns of length 3 nv, orthonormalised inside) projected
+ * out. warm (length 3 nv, may be NULL) starts the iteration. evals ascending;
+ * evecs (k x 3 nv, may be NULL) unit vectors on the full coordinates (fixed
+ * vertex 0). Returns the number converged (< k means ARPACK did not converge
+ * all; reported by the caller) or a negative error code. */
+typedef struct tp_eig_opts { int k; double sigma; double tol; int maxiter; int ncv; } tp_eig_opts;
+int tp_eigs_smallest(tp_hess *H, const tp_eig_opts *o, const double *defl, int ndefl,
+                     const double *warm, double *evals, double *evecs);
+
+#endif
