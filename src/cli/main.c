@@ -1,0 +1,91 @@
+/* main.c - the tubepath program: subcommand dispatch and argument parsing.
+ *
+ *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]
+ *   tubepath help keys [--markdown]
+ *   tubepath theory [options]        (see tubepath theory --help)
+ *   tubepath version
+ *
+ * Exit status: 0 success, 1 the run failed (numerical or I/O, reason
+ * printed), 2 bad input (case file, option, output directory), before any
+ * work starts.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis/theory.h"
+#include "core/core.h"
+#include "io/case.h"
+#include "run/run.h"
+#include "tubepath.h"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "tubepath %s - path following for pressurized tubes under bending\n\n"
+            "usage:\n"
+            "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]\n"
+            "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
+            "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
+            "  tubepath version\n\n"
+            "exit status: 0 done, 1 run failed (reason printed), 2 bad input\n",
+            TP_VERSION);
+}
+
+static int cmd_run(int argc, char **argv)
+{
+    const char *file = NULL;
+    tp_run_flags fl = { 0 };
+    /* Overrides are applied after the file, in order, whatever their place
+     * on the command line. */
+    const char **sets = calloc((size_t)argc + 1, sizeof *sets);
+    int nsets = 0;
+    if (!sets) return 1;
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--set")) {
+            if (i + 1 >= argc) { fprintf(stderr, "tubepath: --set needs section.key=value\n"); free(sets); return 2; }
+            sets[nsets++] = argv[++i];
+        } else if (!strncmp(a, "--set=", 6)) sets[nsets++] = a + 6;
+        else if (!strcmp(a, "--force")) fl.force = 1;
+        else if (!strcmp(a, "--profile")) fl.profile = 1;
+        else if (!strcmp(a, "--quiet")) tp_log_level = 0;
+        else if (!strcmp(a, "--verbose")) tp_log_level = 2;
+        else if (a[0] == '-') { fprintf(stderr, "tubepath run: unknown option '%s'\n", a); free(sets); return 2; }
+        else if (!file) file = a;
+        else { fprintf(stderr, "tubepath run: more than one case file ('%s', '%s')\n", file, a); free(sets); return 2; }
+    }
+    if (!file) { fprintf(stderr, "tubepath run: no case file given\n"); usage(stderr); free(sets); return 2; }
+    tp_case c;
+    tp_case_defaults(&c);
+    int rc = tp_case_read(&c, file);
+    for (int i = 0; !rc && i < nsets; i++) rc = tp_case_set(&c, sets[i]);
+    if (!rc) rc = tp_case_validate(&c);
+    free(sets);
+    if (rc) {
+        fprintf(stderr, "tubepath: error: %s\n", tp_error_msg());
+        return rc == TP_ERR_INPUT ? 2 : 1;
+    }
+    return tp_run_case(&c, &fl);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) { usage(stderr); return 2; }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "run")) return cmd_run(argc - 2, argv + 2);
+    if (!strcmp(cmd, "theory")) return tp_cmd_theory(argc - 1, argv + 1);
+    if (!strcmp(cmd, "help")) {
+        if (argc >= 3 && !strcmp(argv[2], "keys")) {
+            tp_case_print_keys(stdout, argc >= 4 && !strcmp(argv[3], "--markdown"));
+            return 0;
+        }
+        usage(stdout);
+        return 0;
+    }
+    if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout); return 0; }
+    if (!strcmp(cmd, "version") || !strcmp(cmd, "--version")) { printf("tubepath %s\n", TP_VERSION); return 0; }
+    fprintf(stderr, "tubepath: unknown command '%s'\n", cmd);
+    usage(stderr);
+    return 2;
+}

@@ -1,0 +1,244 @@
+/* arclength.c - predictor, bordered corrector, tangent and step control of
+ * the pseudo-arclength continuation (the maths is in cont.h).
+ *
+ * Failure modes: a corrector that does not converge within corr_maxit
+ * iterations, whose residual grows tenfold, or that meets a non-finite
+ * value, or a factorization error, rejects the step; the step is halved and
+ * retried from the last accepted point ("cont.rejected" counts them). Only
+ * when ds would fall below ds_min does the branch stop (TP_STEP_TOO_SMALL).
+ */
+#include "cont/cont_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+double tpc_dot(const double *a, const double *b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+double tpc_rms(const tp_cont *c, const double *v)
+{
+    return sqrt(tpc_dot(v, v, c->n) / c->ops.nnode);
+}
+
+/* Unit tangent at (x, lam), using the factorization just made there:
+ * H b = g_lam, t = (-b, 1)/norm, oriented along (txo, tlo) if given, else
+ * with sign(tl) = dir. Sets c->w on the first call. */
+int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
+                double *tl)
+{
+    const int n = c->n;
+    int rc = c->ops.dgrad_dlam(c->ops.ctx, x, lam, c->dg);
+    if (!rc) rc = c->ops.solve(c->ops.ctx, c->dg, c->b);
+    if (rc) return rc;
+    double bb = tpc_dot(c->b, c->b, n);
+    if (!isfinite(bb)) {
+        tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite tangent at lambda = %.10g", lam);
+        return TP_ERR_NUMERIC;
+    }
+    if (c->w <= 0) c->w = bb > 1e-300 ? 1.0 / bb : 1.0 / c->ops.nnode;
+    double nrm = sqrt(c->w * bb + 1.0);
+    for (int i = 0; i < n; i++) tx[i] = -c->b[i] / nrm;
+    *tl = 1.0 / nrm;
+    double orient = txo ? c->w * tpc_dot(tx, txo, n) + *tl * tlo : *tl * c->o.direction;
+    if (orient < 0) {
+        for (int i = 0; i < n; i++) tx[i] = -tx[i];
+        *tl = -*tl;
+    }
+    return TP_OK;
+}
+
+/* Corrector from the predictor (xp, lp) = (x0 + s tx0, l0 + s tl0) on the
+ * hyperplane orthogonal to (tx0, tl0). On success x, *lam hold the
+ * corrected point, *iters the iterations; returns TP_OK and sets *ok. */
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s,
+                double *x, double *lam, int *iters, double *res, int *ok)
+{
+    const int n = c->n;
+    const double w = c->w;
+    double *xp = c->xp, *g = c->g, *a = c->a, *b = c->b;
+    for (int i = 0; i < n; i++) xp[i] = x[i] = x0[i] + s * tx0[i];
+    const double lp = l0 + s * tl0;
+    double l = lp, res0 = -1, step = INFINITY;
+    *ok = 0;
+    for (int it = 0; it <= c->o.corr_maxit; it++) {
+        int rc = c->ops.gradient(c->ops.ctx, x, l, g);
+        if (rc) return rc;
+        double r = tpc_rms(c, g);
+        *res = r;
+        *iters = it;
+        if (!isfinite(r)) return TP_OK;
+        if (res0 < 0) res0 = r;
+        if (r < c->o.ftol && step < c->o.xtol) { *ok = 1; *lam = l; return TP_OK; }
+        if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol)) return TP_OK;
+        tp_factor_info fi;
+        if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
+        if ((rc = c->ops.dgrad_dlam(c->ops.ctx, x, l, c->dg)) != TP_OK) return rc;
+        if ((rc = c->ops.solve(c->ops.ctx, g, a)) != TP_OK) return rc;
+        if ((rc = c->ops.solve(c->ops.ctx, c->dg, b)) != TP_OK) return rc;
+        double N = 0;
+        for (int i = 0; i < n; i++) N += tx0[i] * (x[i] - xp[i]);
+        N = w * N + tl0 * (l - lp);
+        double den = tl0 - w * tpc_dot(tx0, b, n);
+        if (!isfinite(den) || fabs(den) < 1e-300) return TP_OK;
+        double dl = (-N + w * tpc_dot(tx0, a, n)) / den;
+        double ss = 0;
+        for (int i = 0; i < n; i++) {
+            double d = -a[i] - b[i] * dl;
+            x[i] += d;
+            ss += d * d;
+        }
+        l += dl;
+        step = sqrt(ss / c->ops.nnode) + fabs(dl);
+        tp_count("cont.corrector_iter", 1);
+    }
+    return TP_OK;
+}
+
+tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const double *x0, double lam0)
+{
+    tp_cont *c = tp_calloc(1, sizeof *c);
+    if (!c) return NULL;
+    c->ops = *ops;
+    c->o = *o;
+    if (c->o.direction == 0) c->o.direction = 1;
+    c->n = ops->n;
+    const size_t sz = sizeof(double) * (size_t)ops->n;
+    double **bufs[] = { &c->x, &c->tx, &c->x_prev, &c->tx_prev, &c->xn, &c->txn, &c->g, &c->dg, &c->a,
+                        &c->b, &c->xp, &c->warm };
+    for (size_t k = 0; k < sizeof bufs / sizeof bufs[0]; k++)
+        if (!(*bufs[k] = tp_malloc(sz))) { tp_cont_free(&c); return NULL; }
+    memcpy(c->x, x0, sz);
+    memset(c->warm, 0, sz);
+    c->lam = lam0;
+    c->ds = o->ds0;
+    return c;
+}
+
+void tp_cont_free(tp_cont **cp)
+{
+    tp_cont *c = *cp;
+    if (!c) return;
+    free(c->x); free(c->tx); free(c->x_prev); free(c->tx_prev); free(c->xn); free(c->txn);
+    free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->warm);
+    free(c);
+    *cp = NULL;
+}
+
+const double *tp_cont_x(const tp_cont *c) { return c->x; }
+double tp_cont_lambda(const tp_cont *c) { return c->lam; }
+const tp_cont_point *tp_cont_current(const tp_cont *c) { return &c->cur; }
+
+/* Energy, torque, inertia (factorization at the point) and eigenvalues.
+ * Leaves the factorization at (x, lam) in place for the tangent. */
+int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
+{
+    tp_factor_info fi;
+    int rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
+    if (rc) return rc;
+    pt->lam = lam;
+    pt->E = c->ops.energy(c->ops.ctx, x, lam);
+    pt->dEdl = c->ops.dE_dlam(c->ops.ctx, x, lam);
+    pt->neg = fi.neg;
+    pt->nevals = 0;
+    if (c->o.nev > 0 && c->ops.eigs) {
+        int k = c->o.nev > 16 ? 16 : c->o.nev;
+        int got = c->ops.eigs(c->ops.ctx, x, lam, k, NULL, pt->evals, NULL);
+        if (got < 0) return -got;
+        pt->nevals = got;
+        if (got < k) tp_count("cont.eigs_unconverged", 1);
+        /* eigs may have overwritten the factorization (shift-invert). */
+        if ((rc = c->ops.factor(c->ops.ctx, x, lam, 0, &fi)) != TP_OK) return rc;
+    }
+    if (!isfinite(pt->E) || !isfinite(pt->dEdl)) {
+        tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite energy or dE/dlambda at lambda = %.10g", lam);
+        return TP_ERR_NUMERIC;
+    }
+    return TP_OK;
+}
+
+int tp_cont_describe(tp_cont *c, tp_cont_point *pt)
+{
+    int rc = tpc_describe_at(c, c->x, c->lam, &c->cur);
+    if (rc) return rc;
+    rc = c->ops.gradient(c->ops.ctx, c->x, c->lam, c->g);
+    if (rc) return rc;
+    c->cur.res = tpc_rms(c, c->g);
+    rc = tpc_tangent(c, c->x, c->lam, c->have_tangent ? c->tx : NULL, c->tl, c->tx, &c->tl);
+    if (rc) return rc;
+    c->cur.tl = c->tl;
+    c->have_tangent = 1;
+    *pt = c->cur;
+    return TP_OK;
+}
+
+int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
+{
+    const int n = c->n;
+    int rc;
+    *event = TP_EVENT_NONE;
+    if (!c->have_tangent && (rc = tp_cont_describe(c, pt)) != TP_OK) return rc;
+    for (;;) {
+        if (c->ds < c->o.ds_min) {
+            *reason = TP_STEP_TOO_SMALL;
+            tp_error_set(TP_ERR_NUMERIC, "continuation: step fell below ds_min = %.3g at lambda = %.10g",
+                         c->o.ds_min, c->lam);
+            return TP_OK;
+        }
+        double ln, res;
+        int iters, ok;
+        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, c->xn, &ln, &iters, &res, &ok);
+        if (rc) return rc;
+        tp_cont_point np;
+        double tln = 0;
+        if (ok) {
+            rc = tpc_describe_at(c, c->xn, ln, &np);
+            if (rc == TP_ERR_NUMERIC) { ok = 0; tp_error_clear(); }
+            else if (rc) return rc;
+        }
+        if (ok) {
+            rc = tpc_tangent(c, c->xn, ln, c->tx, c->tl, c->txn, &tln);
+            if (rc) return rc;
+            double cosang = c->w * tpc_dot(c->txn, c->tx, n) + tln * c->tl;
+            if (acos(fmax(-1.0, fmin(1.0, cosang))) > c->o.max_angle && c->ds > 2 * c->o.ds_min) {
+                ok = 0;
+                tp_count("cont.rejected_angle", 1);
+            }
+        } else {
+            tp_count("cont.rejected_corrector", 1);
+        }
+        if (!ok) {
+            c->ds *= 0.5;
+            tp_count("cont.rejected", 1);
+            continue;
+        }
+        /* Accept. */
+        memcpy(c->x_prev, c->x, sizeof(double) * n);
+        memcpy(c->tx_prev, c->tx, sizeof(double) * n);
+        c->lam_prev = c->lam;
+        c->tl_prev = c->tl;
+        c->prev = c->cur;
+        memcpy(c->x, c->xn, sizeof(double) * n);
+        memcpy(c->tx, c->txn, sizeof(double) * n);
+        c->lam = ln;
+        c->tl = tln;
+        np.tl = tln;
+        np.iters = iters;
+        np.ds = c->ds;
+        np.res = res;
+        c->cur = np;
+        c->ds_taken = c->ds;
+        *pt = np;
+        tp_count("cont.steps", 1);
+        if ((c->prev.tl > 0) != (tln > 0)) *event = TP_EVENT_FOLD;
+        else if (np.neg != c->prev.neg) *event = TP_EVENT_BIFURCATION;
+        double f = sqrt((double)c->o.corr_target / (iters > 0 ? iters : 1));
+        c->ds = fmin(c->o.ds_max, c->ds * fmin(2.0, fmax(0.5, f)));
+        *reason = (ln > c->o.lam_max || ln < c->o.lam_min) ? TP_MAXITER : TP_CONVERGED;
+        return TP_OK;
+    }
+}

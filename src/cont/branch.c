@@ -1,0 +1,122 @@
+/* branch.c - Newton at fixed load for any equilibrium, and branch
+ * switching at a located bifurcation (cont.h).
+ *
+ * Newton here solves g(x, lam) = 0 whatever the inertia of H (an unstable
+ * equilibrium is as valid a root as a stable one): the step is the plain
+ * Newton step, halved (up to 30 times) while it does not lower the RMS
+ * residual. It is the polishing step after a relaxation and the corrector's
+ * fixed-load sibling.
+ *
+ * Switching: the two perturbed states x* +- amp phi are relaxed at
+ * lam* + dlam (past the event, where the known branch is unstable) and
+ * polished; a candidate is accepted only if it converged, is stable (no
+ * negative eigenvalue), lies lower in energy than the known branch at the
+ * same lambda (E_ref, minus a round-off margin), and is farther than
+ * min_dist from it (so it did not fall back onto the known branch). The
+ * rejection reasons are counted ("switch.rejected_*") and logged.
+ */
+#include "cont/cont_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static double rmsn(const double *v, int n, double nnode)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += v[i] * v[i];
+    return sqrt(s / nnode);
+}
+
+int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit,
+                   int *iters, double *res)
+{
+    const int n = ops->n;
+    double *g = tp_malloc(sizeof(double) * n), *d = tp_malloc(sizeof(double) * n);
+    double *xt = tp_malloc(sizeof(double) * n);
+    if (!g || !d || !xt) { free(g); free(d); free(xt); return TP_ERR_NOMEM; }
+    int rc = ops->gradient(ops->ctx, x, lam, g);
+    double r = rc ? INFINITY : rmsn(g, n, ops->nnode), step = INFINITY;
+    *iters = 0;
+    for (int it = 0; !rc && it < maxit; it++) {
+        if (r < ftol && step < xtol) break;
+        tp_factor_info fi;
+        if ((rc = ops->factor(ops->ctx, x, lam, 0, &fi)) != TP_OK) break;
+        if ((rc = ops->solve(ops->ctx, g, d)) != TP_OK) break;
+        double a = 1, rt = INFINITY;
+        for (int ls = 0; ls < 30; ls++, a *= 0.5) {
+            for (int i = 0; i < n; i++) xt[i] = x[i] - a * d[i];
+            if ((rc = ops->gradient(ops->ctx, xt, lam, g)) != TP_OK) break;
+            rt = rmsn(g, n, ops->nnode);
+            if (isfinite(rt) && rt < r) break;
+        }
+        if (rc) break;
+        if (!(rt < r)) { /* no decrease: restore the gradient at x and stop */
+            rc = ops->gradient(ops->ctx, x, lam, g);
+            break;
+        }
+        step = a * rmsn(d, n, ops->nnode);
+        memcpy(x, xt, sizeof(double) * n);
+        r = rt;
+        *iters = it + 1;
+        tp_count("cont.newton_iter", 1);
+    }
+    *res = r;
+    free(g); free(d); free(xt);
+    return rc;
+}
+
+int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,
+                   double amp, tp_relax_fn relax, const double *x_ref, double E_ref, double min_dist,
+                   double *x_out, int *found, double *E_out)
+{
+    const int n = ops->n;
+    *found = 0;
+    if (!ev->mode) {
+        tp_error_set(TP_ERR_INTERNAL, "branch switching needs the critical mode of the event");
+        return TP_ERR_INTERNAL;
+    }
+    double *x = tp_malloc(sizeof(double) * n), *dx = tp_malloc(sizeof(double) * n);
+    if (!x || !dx) { free(x); free(dx); return TP_ERR_NOMEM; }
+    const double lam = ev->lam + dlam;
+    /* Scale the mode to unit RMS per node, so amp is a displacement. */
+    double mr = rmsn(ev->mode, n, ops->nnode);
+    int rc = TP_OK;
+    double bestE = INFINITY;
+    for (int sgn = 1; sgn >= -1 && !rc; sgn -= 2) {
+        for (int i = 0; i < n; i++) x[i] = ev->x[i] + sgn * amp * ev->mode[i] / mr;
+        if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
+        int it;
+        double res;
+        if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, &it, &res)) != TP_OK) break;
+        tp_count("switch.tries", 1);
+        if (!(res < o->ftol)) {
+            tp_count("switch.rejected_unconverged", 1);
+            tp_log(1, "  switch (%+d): Newton polish did not converge (rms force %.3e)\n", sgn, res);
+            continue;
+        }
+        tp_factor_info fi;
+        if ((rc = ops->factor(ops->ctx, x, lam, 1, &fi)) != TP_OK) break;
+        double E = ops->energy(ops->ctx, x, lam);
+        for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];
+        double dist = rmsn(dx, n, ops->nnode);
+        const double margin = 1e-12 * fabs(E_ref);
+        if (fi.neg != 0) {
+            tp_count("switch.rejected_unstable", 1);
+            tp_log(1, "  switch (%+d): state has %d negative eigenvalues\n", sgn, fi.neg);
+        } else if (!(E < E_ref - margin)) {
+            tp_count("switch.rejected_energy", 1);
+            tp_log(1, "  switch (%+d): energy %.12g not below the known branch's %.12g\n", sgn, E, E_ref);
+        } else if (!(dist > min_dist)) {
+            tp_count("switch.rejected_same_branch", 1);
+            tp_log(1, "  switch (%+d): fell back onto the known branch (distance %.3g)\n", sgn, dist);
+        } else if (E < bestE) {
+            bestE = E;
+            memcpy(x_out, x, sizeof(double) * n);
+            *found = 1;
+            *E_out = E;
+        }
+    }
+    free(x); free(dx);
+    return rc;
+}

@@ -1,0 +1,140 @@
+/* cont.h - pseudo-arclength continuation of equilibria g(x, lambda) = 0,
+ * g = grad_x E, with stability monitoring, event location and branch
+ * switching. The code sees the problem only through tp_cont_ops, so the same
+ * code runs the tube (lambda = lid angle theta, or pressure p) and the small
+ * analytic systems of the tests.
+ *
+ * Arclength: with the scaled norm ||(dx, dl)||^2 = w |dx|^2 + dl^2, the
+ * predictor steps ds along the unit tangent t = (tx, tl) and the corrector
+ * solves the bordered system
+ *     [ H        g_l ] [dx]     [ g                                     ]
+ *     [ w tx^T   tl  ] [dl] = - [ w tx.(x - x_p) + tl (l - l_p)          ]
+ * by bordering on the problem's factorization of H (two solves per
+ * iteration). Bordering is well conditioned away from singular H and
+ * remains usable near a fold because the Schur complement tl - w tx.H^-1 g_l
+ * stays away from zero where the bordered matrix is regular; the problem's
+ * factorization must therefore handle indefinite H (LDL^T), see ops.factor.
+ * w is fixed on the first step so that the first tangent has equal x and
+ * lambda parts: ds is then about sqrt(2) times the change in lambda.
+ *
+ * Step control: the next ds is ds * clamp(sqrt(n_target / n_iter), 0.5, 2),
+ * cut in half when the tangent turns by more than max_angle, when the
+ * corrector fails (no convergence in corr_maxit iterations, growing
+ * residual, non-finite values), and limited to [ds_min, ds_max]; a step
+ * below ds_min stops the branch with TP_STEP_TOO_SMALL.
+ *
+ * Events between two accepted points: a change in the number of negative
+ * eigenvalues of H (inertia from the factorization) with tl of one sign is a
+ * bifurcation; a sign change of tl is a fold (limit point) in lambda, which
+ * also changes the inertia by one. Both are located by the Illinois variant
+ * of regula falsi on a test function along the arclength (the smallest
+ * eigenvalue for a bifurcation, tl for a fold), each evaluation being a
+ * corrector solve from the earlier point, until lambda is known to event_tol
+ * relative.
+ */
+#ifndef TP_CONT_H
+#define TP_CONT_H
+
+#include "linalg/linalg.h"
+
+typedef struct tp_cont_ops {
+    int n;                 /* length of x */
+    double nnode;          /* RMS residual = sqrt(|g|^2 / nnode) (vertices for the tube) */
+    void *ctx;
+    double (*energy)(void *ctx, const double *x, double lam);
+    /* Gradient at (x, lam) (constrained coordinates zero). Returns TP_OK. */
+    int (*gradient)(void *ctx, const double *x, double lam, double *g);
+    int (*dgrad_dlam)(void *ctx, const double *x, double lam, double *dg);
+    double (*dE_dlam)(void *ctx, const double *x, double lam);
+    /* Assembles H(x, lam) + shift I and factors it; fills fi (posdef, and the
+     * exact inertia in fi->neg when want_inertia). Must succeed on
+     * indefinite nonsingular H. */
+    int (*factor)(void *ctx, const double *x, double lam, int want_inertia, tp_factor_info *fi);
+    int (*solve)(void *ctx, const double *b, double *y); /* with the last factorization */
+    /* The k smallest eigenpairs of H at the last factored point (ascending;
+     * evecs k x n, may be NULL); warm may be NULL. Returns the number
+     * converged or a negative error. Optional (NULL: no eigenvalues). */
+    int (*eigs)(void *ctx, const double *x, double lam, int k, const double *warm, double *evals,
+                double *evecs);
+} tp_cont_ops;
+
+typedef struct tp_cont_opts {
+    double ds0, ds_min, ds_max;
+    double lam_min, lam_max;  /* the branch stops when lambda leaves this range */
+    int corr_maxit, corr_target;
+    double ftol, xtol;        /* corrector: RMS residual and RMS step */
+    double max_angle;         /* radians between successive tangents */
+    double event_tol;         /* relative tolerance on lambda at an event */
+    int nev;                  /* eigenvalues per point (0: inertia only) */
+    int direction;            /* +1: lambda increases at the start, -1 decreases */
+} tp_cont_opts;
+
+enum { TP_EVENT_NONE = 0, TP_EVENT_BIFURCATION = 1, TP_EVENT_FOLD = 2 };
+
+typedef struct tp_cont_point {
+    double lam, E, dEdl;
+    double tl;                /* lambda part of the unit tangent */
+    int neg;                  /* negative eigenvalues of H */
+    int nevals;
+    double evals[16];
+    int iters;                /* corrector iterations */
+    double ds;                /* the step that reached this point */
+    double res;               /* RMS residual */
+} tp_cont_point;
+
+typedef struct tp_event {
+    int kind;                 /* TP_EVENT_* */
+    double lam, E, dEdl;
+    int neg_before, neg_after;
+    int multiplicity;         /* eigenvalues that crossed zero */
+    double evals[16];
+    int nevals;
+    double *x;                /* located state (n), owned by the event */
+    double *mode;             /* critical eigenvector (n), or NULL */
+    int iterations;           /* test-function evaluations */
+    double lam_bracket[2];
+} tp_event;
+
+typedef struct tp_cont tp_cont;
+
+/* Starts a branch at an equilibrium (x0, lam0) (copied). */
+tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const double *x0, double lam0);
+void tp_cont_free(tp_cont **c);
+/* Takes one accepted step. On return *pt describes the new point and
+ * *event is TP_EVENT_* detected between the previous point and this one.
+ * Returns TP_OK; reason is TP_CONVERGED for a step taken, TP_STEP_TOO_SMALL
+ * when step control gave up (the branch ends there), TP_MAXITER when
+ * lambda left its range (the point is the last one inside). */
+int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason);
+/* Locates the event detected by the last step between the previous and the
+ * current point (the current point is unchanged). ev->x and ev->mode are
+ * allocated; free with tp_event_clear. */
+int tp_cont_locate(tp_cont *c, int kind, tp_event *ev);
+void tp_event_clear(tp_event *ev);
+const double *tp_cont_x(const tp_cont *c);
+double tp_cont_lambda(const tp_cont *c);
+const tp_cont_point *tp_cont_current(const tp_cont *c);
+/* Evaluates the current point's description (energy, inertia, eigenvalues);
+ * used for the first point of a branch. */
+int tp_cont_describe(tp_cont *c, tp_cont_point *pt);
+
+/* Branch switching at a located bifurcation: perturbs ev->x by +-amp along
+ * ev->mode at lambda = ev->lam + dlam (just past the event), relaxes with
+ * `relax` (NLCG for the tube; may be NULL) and polishes with Newton on g,
+ * accepting a state that is stable (no negative eigenvalue), has lower
+ * energy than the known branch there (E_ref), and lies at RMS distance
+ * (sqrt(|dx|^2 / nnode)) > min_dist from it (x_ref). Of the two signs the
+ * lower-energy acceptable state wins. Returns TP_OK with *found = 1 and x_out
+ * set, or *found = 0 when neither sign gave such a state (the reasons are
+ * logged). */
+typedef int (*tp_relax_fn)(void *ctx, double *x, double lam);
+int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,
+                   double amp, tp_relax_fn relax, const double *x_ref, double E_ref, double min_dist,
+                   double *x_out, int *found, double *E_out);
+
+/* Newton on g(x, lam) = 0 at fixed lam (any equilibrium: the step is the
+ * plain Newton step, damped by halving while the RMS residual grows). */
+int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit,
+                   int *iters, double *res);
+
+#endif

@@ -1,0 +1,31 @@
+/* cont_internal.h - the continuation object, shared by arclength.c,
+ * events.c and branch.c (not part of any public interface). */
+#ifndef TP_CONT_INTERNAL_H
+#define TP_CONT_INTERNAL_H
+
+#include "cont/cont.h"
+
+struct tp_cont {
+    tp_cont_ops ops;
+    tp_cont_opts o;
+    int n;
+    double w;                      /* weight of x in the arclength norm */
+    double ds, ds_taken;
+    double *x, *tx, lam, tl;       /* current point and unit tangent */
+    double *x_prev, *tx_prev, lam_prev, tl_prev;
+    tp_cont_point cur, prev;
+    int have_tangent;
+    double *xn, *txn;              /* trial point */
+    double *g, *dg, *a, *b, *xp;   /* work */
+    double *warm;                  /* last critical mode (eigen warm start) */
+};
+
+double tpc_dot(const double *a, const double *b, int n);
+double tpc_rms(const tp_cont *c, const double *v);
+int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
+                double *tl);
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s,
+                double *x, double *lam, int *iters, double *res, int *ok);
+int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt);
+
+#endif

@@ -1,0 +1,169 @@
+/* events.c - location of a bifurcation or a fold between the previous and
+ * the current accepted point (cont.h).
+ *
+ * The arclength s in [0, ds_taken] from the previous point parametrises the
+ * segment; every evaluation corrects the predictor from the previous point
+ * at s. Test functions:
+ *  - bifurcation: the k-th smallest eigenvalue of H, k = min(neg_before,
+ *    neg_after) + 1, the one that crossed zero; when the problem has no
+ *    eigen-solver, the inertia alone (a sign), i.e. bisection;
+ *  - fold: the lambda part of the tangent, tl(s).
+ * Illinois regula falsi keeps a bracket [s_lo, s_hi] with opposite signs and
+ * stops when the lambdas at its ends differ by less than event_tol
+ * max(|lambda|, 1e-8), or after 60 evaluations ("cont.locate_iter"); the
+ * located point is the end with the smaller |f|.
+ *
+ * Failure modes: a corrector failure inside the bracket stops the location
+ * with the bracket found so far (reported as such in ev->iterations and
+ * lam_bracket); errors are returned.
+ */
+#include "cont/cont_internal.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct { double f, lam; int neg; int ok; } sample;
+
+static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *evals, double *evecs,
+                   sample *out)
+{
+    double lam, res;
+    int iters, ok, rc;
+    out->ok = 0;
+    if (s <= 0) {
+        memcpy(x, c->x_prev, sizeof(double) * c->n);
+        lam = c->lam_prev;
+    } else {
+        rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, x, &lam, &iters, &res, &ok);
+        if (rc) return rc;
+        if (!ok) return TP_OK;
+    }
+    tp_count("cont.locate_iter", 1);
+    tp_factor_info fi;
+    if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
+    out->lam = lam;
+    out->neg = fi.neg;
+    if (kind == TP_EVENT_FOLD) {
+        double tl, *tx = c->txn;
+        if ((rc = tpc_tangent(c, x, lam, c->tx_prev, c->tl_prev, tx, &tl)) != TP_OK) return rc;
+        out->f = tl;
+    } else if (c->ops.eigs) {
+        int k = kidx + 1 > c->o.nev ? kidx + 1 : c->o.nev;
+        if (k > 16) k = 16;
+        int got = c->ops.eigs(c->ops.ctx, x, lam, k, c->warm, evals, evecs);
+        if (got < 0) return -got;
+        if (got <= kidx) return TP_OK;
+        out->f = evals[kidx];
+        if (evecs) memcpy(c->warm, evecs + (size_t)kidx * c->n, sizeof(double) * c->n);
+    } else {
+        out->f = fi.neg > kidx ? -1.0 : 1.0;
+    }
+    out->ok = 1;
+    return TP_OK;
+}
+
+void tp_event_clear(tp_event *ev)
+{
+    free(ev->x);
+    free(ev->mode);
+    memset(ev, 0, sizeof *ev);
+}
+
+int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
+{
+    const int n = c->n;
+    memset(ev, 0, sizeof *ev);
+    ev->kind = kind;
+    ev->neg_before = c->prev.neg;
+    ev->neg_after = c->cur.neg;
+    ev->multiplicity = abs(c->cur.neg - c->prev.neg);
+    if (ev->multiplicity == 0) ev->multiplicity = 1;
+    const int kidx = (c->prev.neg < c->cur.neg ? c->prev.neg : c->cur.neg);
+    double *x = tp_malloc(sizeof(double) * n), *xb = tp_malloc(sizeof(double) * n);
+    double *evals = tp_malloc(sizeof(double) * 16), *evecs = tp_malloc(sizeof(double) * 16 * (size_t)n);
+    double *best_vec = tp_malloc(sizeof(double) * n);
+    if (!x || !xb || !evals || !evecs || !best_vec) {
+        free(x); free(xb); free(evals); free(evecs); free(best_vec);
+        return TP_ERR_NOMEM;
+    }
+    int rc;
+    sample lo, hi, mid;
+    double slo = 0, shi = c->ds_taken;
+    if ((rc = test_fn(c, kind, kidx, slo, x, evals, evecs, &lo)) != TP_OK) goto out;
+    if ((rc = test_fn(c, kind, kidx, shi, x, evals, evecs, &hi)) != TP_OK) goto out;
+    double best = INFINITY;
+    const int continuous = kind == TP_EVENT_FOLD || c->ops.eigs != NULL; /* else f is a sign */
+    int side = 0, it;
+    for (it = 0; it < 60 && lo.ok && hi.ok; it++) {
+        if (fabs(hi.lam - lo.lam) <= c->o.event_tol * fmax(fabs(hi.lam), 1e-8) && it > 0) break;
+        double s;
+        if (continuous && lo.f * hi.f < 0)
+            s = shi - hi.f * (shi - slo) / (hi.f - lo.f);
+        else
+            s = 0.5 * (slo + shi);
+        if (!(s > slo && s < shi)) s = 0.5 * (slo + shi);
+        if ((rc = test_fn(c, kind, kidx, s, x, evals, evecs, &mid)) != TP_OK) goto out;
+        if (!mid.ok) break;
+        if (fabs(mid.f) < best || !ev->x) {
+            best = fabs(mid.f);
+            memcpy(xb, x, sizeof(double) * n);
+            ev->lam = mid.lam;
+            ev->nevals = 0;
+            if (kind == TP_EVENT_BIFURCATION && c->ops.eigs) {
+                int k = kidx + 1 > c->o.nev ? kidx + 1 : c->o.nev;
+                ev->nevals = k > 16 ? 16 : k;
+                memcpy(ev->evals, evals, sizeof(double) * ev->nevals);
+                memcpy(best_vec, evecs + (size_t)kidx * n, sizeof(double) * n);
+            }
+            ev->x = xb; /* marks "have a point" */
+        }
+        /* Illinois: halve the retained end's value when the same side is kept twice. */
+        if ((mid.f < 0) == (lo.f < 0)) {
+            slo = s; lo = mid;
+            if (side == -1) hi.f *= 0.5;
+            side = -1;
+        } else {
+            shi = s; hi = mid;
+            if (side == 1) lo.f *= 0.5;
+            side = 1;
+        }
+    }
+    ev->iterations = it;
+    ev->lam_bracket[0] = lo.lam;
+    ev->lam_bracket[1] = hi.lam;
+    if (!ev->x) { /* no interior sample: take the nearer end */
+        const int use_hi = fabs(hi.f) < fabs(lo.f);
+        if (use_hi) memcpy(xb, c->x, sizeof(double) * n);
+        else memcpy(xb, c->x_prev, sizeof(double) * n);
+        ev->lam = use_hi ? c->lam : c->lam_prev;
+        ev->x = xb;
+    }
+    ev->E = c->ops.energy(c->ops.ctx, ev->x, ev->lam);
+    ev->dEdl = c->ops.dE_dlam(c->ops.ctx, ev->x, ev->lam);
+    /* The critical mode: for a bifurcation the eigenvector of the crossing
+     * eigenvalue; for a fold the eigenvector nearest zero. */
+    if (c->ops.eigs) {
+        if (kind == TP_EVENT_FOLD || ev->nevals == 0) {
+            int k = c->o.nev > 0 ? (c->o.nev > 16 ? 16 : c->o.nev) : 4;
+            tp_factor_info fi;
+            if ((rc = c->ops.factor(c->ops.ctx, ev->x, ev->lam, 1, &fi)) != TP_OK) goto out;
+            int got = c->ops.eigs(c->ops.ctx, ev->x, ev->lam, k, NULL, evals, evecs);
+            if (got < 0) { rc = -got; goto out; }
+            int j0 = 0;
+            for (int j = 1; j < got; j++) if (fabs(evals[j]) < fabs(evals[j0])) j0 = j;
+            ev->nevals = got;
+            memcpy(ev->evals, evals, sizeof(double) * got);
+            if (got > 0) memcpy(best_vec, evecs + (size_t)j0 * n, sizeof(double) * n);
+            else { free(best_vec); best_vec = NULL; }
+        }
+        ev->mode = best_vec;
+        best_vec = NULL;
+    }
+    xb = NULL;
+    rc = TP_OK;
+out:
+    if (rc) { ev->x = NULL; free(xb); }
+    free(x); free(evals); free(evecs); free(best_vec);
+    return rc;
+}

@@ -1,0 +1,55 @@
+/* run.h - one run of one scene: the run directory, the objects a scene
+ * needs (mesh, model, Hessian), the scenes themselves, and the end-of-run
+ * report (counters and timers, summary.json).
+ *
+ * A run directory is complete when it holds summary.json; while a run is in
+ * progress it holds a file RUNNING, removed at the end. An existing
+ * directory is never overwritten: it is an error, or with `force` it is
+ * renamed to DIR.old.N first, so nothing already written is lost.
+ */
+#ifndef TP_RUN_H
+#define TP_RUN_H
+
+#include "io/case.h"
+#include "linalg/linalg.h"
+#include "mesh/mesh.h"
+#include "model/model.h"
+#include "run/units.h"
+#include "solve/solve.h"
+
+typedef struct tp_run_flags {
+    int force;    /* move an existing run directory aside */
+    int profile;  /* per-phase detail in the report */
+} tp_run_flags;
+
+typedef struct tp_run {
+    tp_case cs;
+    tp_units u;
+    tp_run_flags flags;
+    char dir[1100];
+    tp_mesh *mesh;
+    tp_model *model;
+    tp_hess *H;
+    double *x;          /* current state, 3 nv */
+    void *summary;      /* cJSON object written as summary.json at the end */
+    void *warnings;     /* cJSON array inside summary */
+    double t_start;
+} tp_run;
+
+/* Entry point of `tubepath run`: validates, builds, runs the scene, writes
+ * the report. Returns a process exit status: 0 done, 1 the run failed
+ * (numerical or I/O; the reason is printed and stored), 2 bad input. */
+int tp_run_case(const tp_case *c, const tp_run_flags *fl);
+
+/* Shared steps, used by the scenes. */
+int tp_run_setup(tp_run *r);             /* mesh, units, model, Hessian, x = x0 */
+void tp_run_warn(tp_run *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+int tp_run_path(const tp_run *r, const char *file, char *out, size_t n);
+int tp_run_solve(tp_run *r, tp_solve_stats *st); /* the scene's solver at the current load */
+int tp_run_write_state(tp_run *r, const char *file, const double *x);
+void tp_run_free(tp_run *r);
+
+/* Scenes. */
+int tp_scene_pressurize(tp_run *r);
+
+#endif

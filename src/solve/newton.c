@@ -1,0 +1,155 @@
+/* newton.c - Newton's method for an equilibrium at fixed load.
+ *
+ * Each iteration assembles the exact Hessian, factors it with CHOLMOD (the
+ * symbolic analysis was done once when H was created) and solves
+ * H dx = -g. The step is globalised by a backtracking line search on the
+ * energy (Armijo, c1 = 1e-4). Close to convergence the energy change of a
+ * step, |g.dx|, falls to the round-off level of E itself; there the energy
+ * cannot rank two iterates, so a step is accepted when it lowers the RMS
+ * force instead.
+ *
+ * Indefinite Hessians: a stable equilibrium has H positive definite on the
+ * free coordinates, but the iterates on the way there need not. With
+ * TP_INDEF_SHIFT the solver factors H + mu I, raising mu tenfold from a
+ * small multiple of the diagonal scale until the factorization succeeds:
+ * the step is then a descent direction (Levenberg-Marquardt style). Later
+ * iterations start from a tenth of the last shift, so the shift dies away
+ * once the iterate is back in the convex region and the final convergence is
+ * quadratic. With TP_INDEF_STOP the solver stops with TP_NOT_POSDEF and the
+ * caller decides (e.g. the continuation, which then locates an instability).
+ *
+ * Failure modes, all reported through st->reason: TP_MAXITER,
+ * TP_LINESEARCH_FAILED (no acceptable step after 40 halvings),
+ * TP_DIVERGED (non-finite energy or force at the current iterate),
+ * TP_NOT_POSDEF.
+ */
+#include "solve/solve.h"
+
+#include "io/case.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+double tp_rms_per_vertex(const double *g, int nv)
+{
+    double s = 0;
+    for (int i = 0; i < 3 * nv; i++) s += g[i] * g[i];
+    return sqrt(s / nv);
+}
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+static double diag_scale(tp_hess *H, const tp_mesh *m)
+{
+    /* The mean absolute diagonal of the block part: the natural unit of a
+     * shift (ks ~ 1 times the coordination). */
+    double s = 0;
+    const double *b = tp_hess_blocks(H);
+    for (int v = 0; v < m->nv; v++) {
+        int k = tp_hess_block_index(H, v, v);
+        if (k >= 0) s += fabs(b[9 * k]) + fabs(b[9 * k + 4]) + fabs(b[9 * k + 8]);
+    }
+    return s / (3.0 * m->nv);
+}
+
+int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st)
+{
+    const tp_mesh *m = tp_model_mesh(M);
+    const int n = 3 * m->nv, fv = tp_hess_fixed_vertex(H);
+    double *g = tp_malloc(sizeof(double) * n), *dx = tp_malloc(sizeof(double) * n);
+    double *xt = tp_malloc(sizeof(double) * n), *gt = tp_malloc(sizeof(double) * n);
+    if (!g || !dx || !xt || !gt) { free(g); free(dx); free(xt); free(gt); return TP_ERR_NOMEM; }
+    memset(st, 0, sizeof *st);
+    double t0 = tp_wtime();
+    int rc = TP_OK;
+    double mu_last = 0;
+    double E = tp_model_gradient(M, x, g, NULL);
+    st->ngrad++;
+    st->reason = TP_MAXITER;
+    for (int it = 0; it < o->maxiter; it++) {
+        double frms = tp_rms_per_vertex(g, m->nv);
+        st->energy = E;
+        st->frms = frms;
+        if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
+        double ta = tp_wtime();
+        if ((rc = tp_model_hessian(M, x, H)) != TP_OK) break;
+        tp_time_add("newton.assemble", tp_wtime() - ta);
+        tp_factor_info fi;
+        double mu = 0;
+        if ((rc = tp_hess_factor(H, 0.0, TP_FACTOR_LLT, &fi)) != TP_OK) break;
+        st->nfactor++;
+        if (!fi.posdef) {
+            if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
+            double scale = diag_scale(H, m);
+            mu = fmax(mu_last * 0.1, 1e-8 * scale);
+            for (;;) {
+                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT, &fi)) != TP_OK) break;
+                st->nfactor++;
+                if (fi.posdef) break;
+                mu *= 10;
+                if (mu > 1e8 * scale) {
+                    tp_error_set(TP_ERR_NUMERIC, "newton: no shift up to %.3g makes the Hessian positive definite", mu);
+                    rc = TP_ERR_NUMERIC;
+                    break;
+                }
+            }
+            if (rc) break;
+            st->nshift++;
+            tp_count("newton.shifted", 1);
+            if (mu > st->shift_max) st->shift_max = mu;
+        }
+        mu_last = mu;
+        for (int c = 0; c < 3; c++) g[3 * fv + c] = 0; /* the fixed vertex does not move */
+        double ts = tp_wtime();
+        for (int i = 0; i < n; i++) dx[i] = -g[i];
+        if ((rc = tp_hess_solve(H, dx, dx)) != TP_OK) break;
+        tp_time_add("newton.solve", tp_wtime() - ts);
+        double xrms = tp_rms_per_vertex(dx, m->nv);
+        double slope = dot(g, dx, n);
+        if (!isfinite(xrms) || slope >= 0) {
+            tp_error_set(TP_ERR_NUMERIC, "newton: step is not a descent direction (g.dx = %.3g)", slope);
+            rc = TP_ERR_NUMERIC;
+            break;
+        }
+        /* Line search. */
+        double tl = tp_wtime(), a = 1.0, Et = E, ft = frms;
+        int ok = 0;
+        const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
+        for (int ls = 0; ls < 40; ls++) {
+            for (int i = 0; i < n; i++) xt[i] = x[i] + a * dx[i];
+            Et = tp_model_gradient(M, xt, gt, NULL);
+            st->ngrad++;
+            ft = tp_rms_per_vertex(gt, m->nv);
+            if (isfinite(Et) && isfinite(ft)) {
+                if (Et <= E + 1e-4 * a * slope) { ok = 1; break; }
+                if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
+            }
+            a *= 0.5;
+            st->nls++;
+        }
+        tp_time_add("newton.linesearch", tp_wtime() - tl);
+        if (!ok) { st->reason = TP_LINESEARCH_FAILED; break; }
+        memcpy(x, xt, sizeof(double) * n);
+        memcpy(g, gt, sizeof(double) * n);
+        E = Et;
+        st->iter = it + 1;
+        st->xrms = a * xrms;
+        st->energy = E;
+        st->frms = ft;
+        tp_count("newton.iter", 1);
+        /* Both criteria on the iterate just reached: its force, and the size
+         * of the correction that led to it (a force below tolerance reached
+         * by a large step gets one more, small, step). */
+        if (ft < o->ftol && a * xrms < o->xtol) { st->reason = TP_CONVERGED; break; }
+        if (!o->quiet) tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g\n", it + 1, E, ft, a * xrms, a, mu);
+    }
+    tp_time_add("newton", tp_wtime() - t0);
+    free(g); free(dx); free(xt); free(gt);
+    return rc;
+}

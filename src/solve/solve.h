@@ -1,0 +1,48 @@
+/* solve.h - equilibria of the model at fixed load: Newton with CHOLMOD and
+ * nonlinear conjugate gradients, stopped on the same criteria.
+ *
+ * Convergence (both solvers): the RMS force per vertex
+ *     f_rms = sqrt( (1/nv) sum_v |dE/dx_v|^2 )        (units Y R0 internally)
+ * is below ftol AND the RMS step per vertex of the last iteration is below
+ * xtol (units R0). The fixed vertex of the Hessian (linalg.h) is held in
+ * place by both solvers, so they solve the same reduced problem.
+ */
+#ifndef TP_SOLVE_H
+#define TP_SOLVE_H
+
+#include "io/case.h"
+#include "model/model.h"
+
+typedef struct tp_solve_opts {
+    double ftol, xtol;
+    int maxiter;
+    int indefinite;      /* TP_INDEF_SHIFT: shifted Newton; TP_INDEF_STOP: report and stop */
+    int quiet;
+} tp_solve_opts;
+
+typedef struct tp_solve_stats {
+    tp_reason reason;
+    int iter;            /* iterations done */
+    double energy, frms, xrms;
+    int nfactor, nshift; /* factorizations; iterations that needed a shift */
+    double shift_max;    /* largest shift used (0 if none) */
+    int nls;             /* line-search backtracks */
+    long ngrad;          /* gradient evaluations */
+} tp_solve_stats;
+
+/* RMS force per vertex of a gradient g (3 nv). */
+double tp_rms_per_vertex(const double *g, int nv);
+
+/* Newton on the free coordinates: H dx = -g with a fresh factorization each
+ * iteration, backtracking line search on the energy (Armijo), switching to
+ * the gradient norm once energy differences drop to round-off. When H is not
+ * positive definite, either shifts (H + mu I, mu grown until definite, which
+ * makes the step a descent direction) or stops with TP_NOT_POSDEF. */
+int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
+
+/* Polak-Ribiere+ nonlinear CG (the paper's method) with restarts and a
+ * secant line search on the directional derivative. maxiter counts CG
+ * iterations. */
+int tp_nlcg(tp_model *M, int fixed_vertex, double *x, const tp_solve_opts *o, tp_solve_stats *st);
+
+#endif

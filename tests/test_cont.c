@@ -1,0 +1,298 @@
+/* test_cont.c - the continuation code (src/cont) on small analytic systems
+ * with known answers:
+ *  - a fold with a closed-form limit point, passed in both directions;
+ *  - a supercritical pitchfork: a discrete elastica (clamped-free column of
+ *    N links under an axial end load P), whose critical load has a closed
+ *    form for every N and tends to pi^2 EI / (4 Lc^2) = pi^2 EI / L^2 for
+ *    the pinned-pinned column of length L = 2 Lc it is half of.
+ * The linear algebra is dense (an eigen-decomposition per factorization),
+ * so the test checks the continuation logic, not CHOLMOD.
+ */
+#include <lapacke.h>
+#include <string.h>
+
+#include "testutil.h"
+#include "cont/cont.h"
+
+/* ---- a dense problem: energy, gradient, Hessian callbacks ------------- */
+typedef struct dense {
+    int n;
+    double (*E)(const double *x, double l, void *p);
+    void (*g)(const double *x, double l, double *g, void *p);
+    void (*gl)(const double *x, double l, double *g, void *p);
+    double (*El)(const double *x, double l, void *p);
+    void (*H)(const double *x, double l, double *H, void *p);
+    void *p;
+    double Q[64 * 64], w[64];   /* eigen-decomposition of the last H */
+} dense;
+
+static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
+static int d_grad(void *ctx, const double *x, double l, double *g) { dense *d = ctx; d->g(x, l, g, d->p); return 0; }
+static int d_gl(void *ctx, const double *x, double l, double *g) { dense *d = ctx; d->gl(x, l, g, d->p); return 0; }
+static double d_El(void *ctx, const double *x, double l) { dense *d = ctx; return d->El(x, l, d->p); }
+static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_info *fi)
+{
+    dense *d = ctx;
+    d->H(x, l, d->Q, d->p);
+    int info = LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', d->n, d->Q, d->n, d->w);
+    if (info) return TP_ERR_NUMERIC;
+    fi->neg = 0;
+    for (int i = 0; i < d->n; i++) fi->neg += d->w[i] < 0;
+    fi->posdef = fi->neg == 0;
+    fi->minor = d->n;
+    fi->nnzL = 0;
+    return 0;
+}
+static int d_solve(void *ctx, const double *b, double *y)
+{
+    dense *d = ctx;
+    double t[64];
+    const int n = d->n;
+    for (int j = 0; j < n; j++) {
+        double s = 0;
+        for (int i = 0; i < n; i++) s += d->Q[i * n + j] * b[i];
+        t[j] = s / d->w[j];
+    }
+    for (int i = 0; i < n; i++) {
+        double s = 0;
+        for (int j = 0; j < n; j++) s += d->Q[i * n + j] * t[j];
+        y[i] = s;
+    }
+    return 0;
+}
+static int d_eigs(void *ctx, const double *x, double l, int k, const double *warm, double *ev, double *vec)
+{
+    dense *d = ctx;
+    tp_factor_info fi;
+    d_factor(ctx, x, l, 1, &fi);
+    if (k > d->n) k = d->n;
+    for (int j = 0; j < k; j++) {
+        ev[j] = d->w[j];
+        if (vec) for (int i = 0; i < d->n; i++) vec[(size_t)j * d->n + i] = d->Q[i * d->n + j];
+    }
+    return k;
+}
+static tp_cont_ops dense_ops(dense *d)
+{
+    tp_cont_ops o = { .n = d->n, .nnode = d->n, .ctx = d, .energy = d_energy, .gradient = d_grad,
+                      .dgrad_dlam = d_gl, .dE_dlam = d_El, .factor = d_factor, .solve = d_solve, .eigs = d_eigs };
+    return o;
+}
+static tp_cont_opts base_opts(void)
+{
+    tp_cont_opts o = { .ds0 = 0.05, .ds_min = 1e-8, .ds_max = 0.2, .lam_min = -10, .lam_max = 10,
+                       .corr_maxit = 10, .corr_target = 4, .ftol = 1e-12, .xtol = 1e-10, .max_angle = 0.5,
+                       .event_tol = 1e-9, .nev = 2, .direction = 1 };
+    return o;
+}
+
+/* ---- fold: E = u^3/3 - (l - 1) u + (v - 0.3 u)^2 / 2 -------------------
+ * Equilibria v = 0.3 u, u^2 = l - 1: a fold at l = 1, u = 0, where
+ * det H = 2u changes sign (H is indefinite for u < 0). */
+static double f_E(const double *x, double l, void *p)
+{
+    double u = x[0], v = x[1];
+    return u * u * u / 3 - (l - 1) * u + 0.5 * (v - 0.3 * u) * (v - 0.3 * u);
+}
+static void f_g(const double *x, double l, double *g, void *p)
+{
+    double u = x[0], v = x[1];
+    g[0] = u * u - (l - 1) - 0.3 * (v - 0.3 * u);
+    g[1] = v - 0.3 * u;
+}
+static void f_gl(const double *x, double l, double *g, void *p) { g[0] = -1; g[1] = 0; }
+static double f_El(const double *x, double l, void *p) { return -x[0]; }
+static void f_H(const double *x, double l, double *H, void *p)
+{
+    H[0] = 2 * x[0] + 0.09; H[1] = -0.3; H[2] = -0.3; H[3] = 1;
+}
+
+static void run_fold(double u0, int dir)
+{
+    dense d = { .n = 2, .E = f_E, .g = f_g, .gl = f_gl, .El = f_El, .H = f_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.direction = dir;
+    double x0[2] = { u0, 0.3 * u0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 1 + u0 * u0);
+    assert_non_null(c);
+    int nfold = 0, ev;
+    tp_reason why;
+    tp_cont_point pt;
+    for (int s = 0; s < 200; s++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        /* Every accepted point is on the solution curve. */
+        const double *x = tp_cont_x(c);
+        assert_close(x[0] * x[0], tp_cont_lambda(c) - 1, 1e-9);
+        assert_int_equal(pt.neg, x[0] < 0 ? 1 : 0);
+        if (ev == TP_EVENT_FOLD) {
+            tp_event e;
+            assert_int_equal(tp_cont_locate(c, TP_EVENT_FOLD, &e), TP_OK);
+            /* The limit point is l = 1 in closed form. */
+            assert_close(e.lam, 1.0, 1e-8);
+            assert_close(e.x[0], 0.0, 1e-4); /* u ~ sqrt(l - 1): 1e-8 in l is 1e-4 in u */
+            assert_non_null(e.mode);
+            tp_event_clear(&e);
+            nfold++;
+        }
+        if (fabs(tp_cont_x(c)[0]) > 1.5 && nfold) break;
+    }
+    assert_int_equal(nfold, 1);
+    /* The branch came back up the other side. */
+    assert_true(tp_cont_x(c)[0] * u0 < 0);
+    tp_cont_free(&c);
+}
+static void test_fold_from_unstable(void **s) { run_fold(-1.0, -1); }
+static void test_fold_from_stable(void **s) { run_fold(1.0, -1); }
+
+/* ---- discrete elastica -------------------------------------------------
+ * Links i = 1..N of length h = Lc / N at angles phi_i, phi_0 = 0 (clamp):
+ *   E = (EI / h) sum_i (phi_i - phi_{i-1})^2 / 2 - P h sum_i (1 - cos phi_i).
+ * Linearised: (EI/h) A phi = P h phi with A the second difference with a
+ * Dirichlet end and a free end, eigenvalues 4 sin^2((2k-1) pi / (2(2N+1))):
+ *   P_cr = (4 EI / h^2) sin^2(pi / (4N + 2)). */
+typedef struct { int N; double EI, h; } elastica;
+static double e_E(const double *x, double P, void *p)
+{
+    elastica *e = p;
+    double s = 0, prev = 0;
+    for (int i = 0; i < e->N; i++) {
+        s += 0.5 * e->EI / e->h * (x[i] - prev) * (x[i] - prev) - P * e->h * (1 - cos(x[i]));
+        prev = x[i];
+    }
+    return s;
+}
+static void e_g(const double *x, double P, double *g, void *p)
+{
+    elastica *e = p;
+    const int N = e->N;
+    const double k = e->EI / e->h;
+    for (int i = 0; i < N; i++) {
+        double prev = i ? x[i - 1] : 0;
+        g[i] = k * (x[i] - prev) - P * e->h * sin(x[i]);
+        if (i + 1 < N) g[i] -= k * (x[i + 1] - x[i]);
+    }
+}
+static void e_gl(const double *x, double P, double *g, void *p)
+{
+    elastica *e = p;
+    for (int i = 0; i < e->N; i++) g[i] = -e->h * sin(x[i]);
+}
+static double e_El(const double *x, double P, void *p)
+{
+    elastica *e = p;
+    double s = 0;
+    for (int i = 0; i < e->N; i++) s -= e->h * (1 - cos(x[i]));
+    return s;
+}
+static void e_H(const double *x, double P, double *H, void *p)
+{
+    elastica *e = p;
+    const int N = e->N;
+    const double k = e->EI / e->h;
+    memset(H, 0, sizeof(double) * N * N);
+    for (int i = 0; i < N; i++) {
+        H[i * N + i] = (i + 1 < N ? 2 * k : k) - P * e->h * cos(x[i]);
+        if (i + 1 < N) H[i * N + i + 1] = H[(i + 1) * N + i] = -k;
+    }
+}
+
+static void test_elastica_pitchfork(void **s)
+{
+    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 }; /* Lc = 1 */
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
+    const double Pcont = M_PI * M_PI * el.EI / 4; /* pi^2 EI / L^2 with L = 2 Lc = 2 */
+    double x0[40] = { 0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev = 0, found = 0;
+    tp_event e;
+    memset(&e, 0, sizeof e);
+    for (int k = 0; k < 100 && !found; k++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        if (ev == TP_EVENT_BIFURCATION) {
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
+            found = 1;
+        }
+    }
+    assert_true(found);
+    /* Location: the closed form of the discrete problem to the event tolerance
+     * (1e-9 relative on lambda; allow 1e-8); the continuum value within the
+     * discretisation error, which is (1 - (2N/(2N+1))^2) ~ 1/N relative. */
+    assert_rel(e.lam, Pcr, 1e-8);
+    assert_true(fabs(e.lam / Pcont - 1) < 1.2 / el.N);
+    assert_int_equal(e.multiplicity, 1);
+    assert_close(e.evals[0], 0.0, 1e-6 * el.EI / el.h);
+    /* The critical mode is the first buckling mode: one sign, growing to
+     * the free end. */
+    for (int i = 1; i < el.N; i++) assert_true(e.mode[i] * e.mode[0] > 0 && fabs(e.mode[i]) > fabs(e.mode[i - 1]));
+
+    /* Switch onto the buckled branch just past P_cr: a stable state with
+     * lower energy than the straight one at the same load. */
+    double xs[40], Es, xref[40] = { 0 };
+    const double dP = 0.01 * Pcr;
+    double Eref = e_E(xref, e.lam + dP, &el);
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_true(found);
+    assert_true(Es < Eref);
+    /* Koiter's expansion of the elastica: P / P_cr = 1 + a^2 / 8 + O(a^4) with a the
+     * tip angle; at P = 1.01 P_cr, a ~ sqrt(0.08) = 0.28; the a^4 term
+     * (11/512 a^4 ~ 1.3e-4) and the discretisation of the coefficient
+     * (O(1/N)) bound the difference. */
+    double a = fabs(xs[el.N - 1]);
+    assert_true(fabs((e.lam + dP) / Pcr - (1 + a * a / 8)) < 5e-4);
+
+    /* Continue on the buckled branch: it is stable and obeys the same law. */
+    tp_cont *c2 = tp_cont_create(&ops, &o, xs, e.lam + dP);
+    assert_non_null(c2);
+    for (int k = 0; k < 5; k++) {
+        assert_int_equal(tp_cont_step(c2, &pt, &ev, &why), TP_OK);
+        assert_int_equal(pt.neg, 0);
+        double at = fabs(tp_cont_x(c2)[el.N - 1]);
+        if (at < 0.35) assert_true(fabs(tp_cont_lambda(c2) / Pcr - (1 + at * at / 8)) < 5e-4);
+    }
+    tp_event_clear(&e);
+    tp_cont_free(&c2);
+    tp_cont_free(&c);
+}
+
+/* dE/dlambda at fixed x along a branch equals the total derivative of the
+ * equilibrium energy E*(lambda) (envelope theorem): checked on the stable
+ * side of the fold system, u = sqrt(l - 1), where dE* / dl = -u. */
+static void test_envelope(void **s)
+{
+    dense d = { .n = 2, .E = f_E, .g = f_g, .gl = f_gl, .El = f_El, .H = f_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = o.ds_max = 0.01;
+    double x0[2] = { 1, 0.3 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 2.0);
+    tp_cont_point p0, p1, p2;
+    int ev;
+    tp_reason why;
+    assert_int_equal(tp_cont_describe(c, &p0), TP_OK);
+    assert_int_equal(tp_cont_step(c, &p1, &ev, &why), TP_OK);
+    assert_int_equal(tp_cont_step(c, &p2, &ev, &why), TP_OK);
+    /* Central difference of E* at p1, second order in the (uneven) steps. */
+    double fd = (p2.E - p0.E) / (p2.lam - p0.lam);
+    assert_close(p1.dEdl, fd, 1e-3 * fabs(fd));
+    tp_cont_free(&c);
+}
+
+int main(void)
+{
+    const struct CMUnitTest t[] = {
+        cmocka_unit_test(test_fold_from_unstable),
+        cmocka_unit_test(test_fold_from_stable),
+        cmocka_unit_test(test_elastica_pitchfork),
+        cmocka_unit_test(test_envelope),
+    };
+    return cmocka_run_group_tests(t, NULL, NULL);
+}
