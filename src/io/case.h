@@ -64,6 +64,10 @@ typedef struct tp_case {
     int nev;                 /* eigenpairs wanted */
     double eig_tol;
     double event_tol;        /* relative tolerance on theta of located events */
+    int switch_on;           /* branch switching at instabilities */
+    double switch_amp;       /* RMS perturbation, in mean edges */
+    double switch_dtheta_deg;/* relaxation angle past the event */
+    long relax_maxiter;      /* CG iterations per relaxation */
     /* [output] */
     char outdir[1024];       /* run directory ("" -> runs/<name>) */
     int write_states;        /* final/event states as VTU */
@@ -85,5 +89,29 @@ void tp_case_print_keys(FILE *f, int markdown);
 /* Writes the values of every key as JSON object members into a cJSON object
  * (void * to keep cJSON out of this header). */
 void tp_case_to_json(const tp_case *c, void *cjson_object);
+
+/* ---- The options table (options.c) -------------------------------------
+ * Exposed so that the parser, help, docs and tests share one description of
+ * every key. A numeric value v is allowed when min (<= or <) v (<= or <) max,
+ * each bound optional, or when zero_ok and v == 0 (the "0 = derive / use the
+ * other key" convention of mesh.nvert and material.alpha). */
+typedef enum { TP_OPT_DOUBLE, TP_OPT_LONG, TP_OPT_INT, TP_OPT_BOOL, TP_OPT_ENUM,
+               TP_OPT_STRING } tp_opt_type;
+typedef enum { TP_BOUND_NONE = 0, TP_BOUND_INCL, TP_BOUND_EXCL } tp_opt_bound;
+typedef struct tp_opt_choice { const char *name; int value; } tp_opt_choice;
+typedef struct tp_option {
+    const char *section, *name;
+    tp_opt_type type;
+    const char *def;              /* default, written as in a case file */
+    const char *unit;             /* "R0", "um", "deg", ...; "1" dimensionless, "-" not a number */
+    double min, max;
+    tp_opt_bound min_kind, max_kind;
+    int zero_ok;
+    const tp_opt_choice *choices; /* enum: names and values, ended by a NULL name */
+    const char *help;             /* one line */
+    size_t offset, size;          /* the field of tp_case the key fills */
+} tp_option;
+/* The table in print order (grouped by section); *n receives its length. */
+const tp_option *tp_options(int *n);
 
 #endif
