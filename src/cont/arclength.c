@@ -63,7 +63,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     double *xp = c->xp, *g = c->g, *a = c->a, *b = c->b;
     for (int i = 0; i < n; i++) xp[i] = x[i] = x0[i] + s * tx0[i];
     const double lp = l0 + s * tl0;
-    double l = lp, res0 = -1, step = INFINITY;
+    double l = lp, res0 = -1, rprev = INFINITY, step = INFINITY;
     *ok = 0;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
         int rc = c->ops.gradient(c->ops.ctx, x, l, g);
@@ -73,7 +73,11 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         *iters = it;
         if (!isfinite(r)) return TP_OK;
         if (res0 < 0) res0 = r;
-        if (r < c->o.ftol && step < c->o.xtol) { *ok = 1; *lam = l; return TP_OK; }
+        /* Converged: force and step below tolerance, or a force below
+         * tolerance that no longer decreases (the round-off floor, where
+         * the step is noise of size cond(H) eps and cannot shrink). */
+        if (r < c->o.ftol && (step < c->o.xtol || r > 0.5 * rprev)) { *ok = 1; *lam = l; return TP_OK; }
+        rprev = r;
         if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol)) return TP_OK;
         tp_factor_info fi;
         if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
@@ -95,6 +99,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         l += dl;
         step = sqrt(ss / c->ops.nnode) + fabs(dl);
         tp_count("cont.corrector_iter", 1);
+        if (getenv("TP_DEBUG_CONT")) fprintf(stderr, "corr it %d res %.3e dl %.3e step %.3e den %.3e neg %d\n", it, r, dl, step, den, fi.neg);
     }
     return TP_OK;
 }

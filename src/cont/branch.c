@@ -36,10 +36,11 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
     double *xt = tp_malloc(sizeof(double) * n);
     if (!g || !d || !xt) { free(g); free(d); free(xt); return TP_ERR_NOMEM; }
     int rc = ops->gradient(ops->ctx, x, lam, g);
-    double r = rc ? INFINITY : rmsn(g, n, ops->nnode), step = INFINITY;
+    double r = rc ? INFINITY : rmsn(g, n, ops->nnode), step = INFINITY, rprev = INFINITY;
     *iters = 0;
     for (int it = 0; !rc && it < maxit; it++) {
-        if (r < ftol && step < xtol) break;
+        if (r < ftol && (step < xtol || r > 0.5 * rprev)) break; /* the round-off floor: see arclength.c */
+        rprev = r;
         tp_factor_info fi;
         if ((rc = ops->factor(ops->ctx, x, lam, 0, &fi)) != TP_OK) break;
         if ((rc = ops->solve(ops->ctx, g, d)) != TP_OK) break;

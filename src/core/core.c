@@ -150,6 +150,20 @@ int tp_write_atomic(const char *path, int (*fill)(FILE *f, void *ctx), void *ctx
     return TP_OK;
 }
 
+static int fill_text(FILE *f, void *ctx)
+{
+    if (fputs(ctx, f) < 0 || fputc('\n', f) == EOF) {
+        tp_error_set(TP_ERR_IO, "write failed: %s", strerror(errno));
+        return TP_ERR_IO;
+    }
+    return TP_OK;
+}
+
+int tp_write_text_atomic(const char *path, const char *text)
+{
+    return tp_write_atomic(path, fill_text, (void *)text);
+}
+
 void tp_log(int level, const char *fmt, ...)
 {
     if (level > tp_log_level) return;

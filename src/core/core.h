@@ -62,6 +62,8 @@ const char *tp_counter_name(int i, int *is_timer, double *value);
 /* Writes text produced by `fill` to path atomically: path.tmp, fsync, rename.
  * Readers never see a half file. */
 int tp_write_atomic(const char *path, int (*fill)(FILE *f, void *ctx), void *ctx);
+/* The same for a string (written followed by a newline). */
+int tp_write_text_atomic(const char *path, const char *text);
 
 /* Logging to stderr, silenced by tp_log_quiet. */
 extern int tp_log_level; /* 0 quiet, 1 normal, 2 verbose */

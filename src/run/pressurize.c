@@ -7,14 +7,15 @@
  * the ramp when hands.protocol = during_ramp (this keeps the lids flat and
  * gives the same body state, NOTES.md section 6), off otherwise.
  *
- * Writes pressure.csv (one row per pressure, flushed per row), the final
- * state as state_final.vtu, and in summary.json the final strains and the
+ * tp_ramp_pressure is also the first phase of the bending scene. It writes
+ * pressure.csv (one row per pressure, flushed per row) and, in summary.json, the final strains and the
  * effective lattice moduli E_eff, nu_eff from the ramp (NOTES.md; the
  * paper's eqs. E_eff, nu_eff): the strains are fitted by least squares with
  * a polynomial through the origin, eps(p) = sum_{k=1..d} c_k p^k,
  * d = min(5, steps), and the slopes d eps/dp taken at p -> 0 (the linear
  * lattice: Y_eff -> Y, nu_eff -> 1/3 as the mesh is refined) and at the
- * target pressure.
+ * target pressure. The pressurize scene adds the final state,
+ * state_final.vtu.
  */
 #include <cjson/cJSON.h>
 #include <lapacke.h>
@@ -51,7 +52,7 @@ static int poly_slopes(const double *p, const double *e, int n, int d, double pe
     return info;
 }
 
-int tp_scene_pressurize(tp_run *r)
+int tp_ramp_pressure(tp_run *r)
 {
     const tp_case *c = &r->cs;
     tp_model_params *par = tp_model_params_of(r->model);
@@ -100,9 +101,10 @@ int tp_scene_pressurize(tp_run *r)
     }
     int crc = tp_csv_close(&csv);
     if (!rc) rc = crc;
-    if (!rc && c->write_states) rc = tp_run_write_state(r, "state_final.vtu", r->x);
+    r->R_p = gc.R;
+    r->L_p = gc.L;
     if (!rc) {
-        cJSON *res = cJSON_AddObjectToObject(r->summary, "results");
+        cJSON *res = cJSON_AddObjectToObject(r->summary, "pressure_ramp");
         cJSON_AddNumberToObject(res, "p_hat0", par->p);
         cJSON_AddNumberToObject(res, "p_hat", par->p * gc.R);
         cJSON_AddNumberToObject(res, "R", gc.R);
@@ -133,5 +135,12 @@ int tp_scene_pressurize(tp_run *r)
         }
     }
     free(pp); free(et); free(ez);
+    return rc;
+}
+
+int tp_scene_pressurize(tp_run *r)
+{
+    int rc = tp_ramp_pressure(r);
+    if (!rc && r->cs.write_states) rc = tp_run_write_state(r, "state_final.vtu", r->x);
     return rc;
 }

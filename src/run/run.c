@@ -200,16 +200,6 @@ void tp_run_free(tp_run *r)
     r->summary = NULL;
 }
 
-static int fill_json(FILE *f, void *ctx)
-{
-    char *s = cJSON_Print(ctx);
-    if (!s) { tp_error_set(TP_ERR_NOMEM, "summary.json: out of memory"); return TP_ERR_NOMEM; }
-    int bad = fputs(s, f) < 0 || fputc('\n', f) == EOF;
-    free(s);
-    if (bad) { tp_error_set(TP_ERR_IO, "summary.json: write failed"); return TP_ERR_IO; }
-    return TP_OK;
-}
-
 static void add_counters(cJSON *o)
 {
     cJSON *cn = cJSON_AddObjectToObject(o, "counters"), *tm = cJSON_AddObjectToObject(o, "timers");
@@ -253,6 +243,7 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     if (!rc) {
         switch (c->scene) {
         case TP_SCENE_PRESSURIZE: rc = tp_scene_pressurize(&r); break;
+        case TP_SCENE_BEND: rc = tp_scene_bend(&r); break;
         default:
             tp_error_set(TP_ERR_INPUT, "protocol.scene: this build has no runner for scene %d", c->scene);
             rc = TP_ERR_INPUT;
@@ -270,7 +261,10 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     if (tp_log_level >= 1) tp_counters_print(stderr);
     char p[1200];
     int wrc = TP_OK;
-    if (!tp_run_path(&r, "summary.json", p, sizeof p)) wrc = tp_write_atomic(p, fill_json, r.summary);
+    char *js = cJSON_Print(r.summary);
+    if (!js) { tp_error_set(TP_ERR_NOMEM, "summary.json: out of memory"); wrc = TP_ERR_NOMEM; }
+    else if (!tp_run_path(&r, "summary.json", p, sizeof p)) wrc = tp_write_text_atomic(p, js);
+    free(js);
     if (wrc) tp_log(0, "tubepath: error: %s\n", tp_error_msg());
     if (!tp_run_path(&r, "RUNNING", p, sizeof p)) unlink(p);
     tp_log(1, "tubepath: %s in %.1f s; results in %s/\n", rc ? "failed" : "done", wall, r.dir);

@@ -34,6 +34,7 @@ typedef struct tp_run {
     void *summary;      /* cJSON object written as summary.json at the end */
     void *warnings;     /* cJSON array inside summary */
     double t_start;
+    double R_p, L_p;    /* pressurized radius and length (central region) after the ramp */
 } tp_run;
 
 /* Entry point of `tubepath run`: validates, builds, runs the scene, writes
@@ -49,7 +50,9 @@ int tp_run_solve(tp_run *r, tp_solve_stats *st); /* the scene's solver at the cu
 int tp_run_write_state(tp_run *r, const char *file, const double *x);
 void tp_run_free(tp_run *r);
 
-/* Scenes. */
+/* Scenes, and the pressure ramp they share (sets R_p, L_p). */
+int tp_ramp_pressure(tp_run *r);
 int tp_scene_pressurize(tp_run *r);
+int tp_scene_bend(tp_run *r);
 
 #endif

@@ -1,0 +1,465 @@
+/* bend.c - the bending scene: pressurize, then follow the equilibria in the
+ * lid target angle theta by arclength continuation (cont.h), with stability
+ * at every point, events located and classified, critical modes exported,
+ * and branch switching onto the stable state nearby at each instability
+ * (the physical loading path, NOTES.md section 6).
+ *
+ * Rows (branch.csv, one per accepted point, flushed per row) carry the
+ * branch label: "fundamental" for the branch from the straight tube, then
+ * "b1", "b2", ... for each branch entered by a switch. Stops: theta beyond
+ * protocol.theta_max_deg, K_hat (from the lids) beyond protocol.kappa_max,
+ * protocol.max_steps points, a step below ds_min, or a state whose
+ * innermost line folded (a kink beyond which the model is not physical);
+ * each stop is stated in summary.json ("stop").
+ *
+ * Classification of an instability (documented in README.md):
+ *  - on the fundamental branch, the first one is the wrinkling bifurcation
+ *    if the stable state reached past it keeps the torque (drop < 5%), and
+ *    a direct collapse (kink) if the torque drops by more;
+ *  - on a wrinkled branch, an instability after which the torque drops by
+ *    more than 5% is the kink; one after which the dominant wavelength of the
+ *    compressed line changes by more than 15%, or a second spectral peak
+ *    appears, is the sinusoidal-to-multi-wavelength transition;
+ *  - anything else is reported as a secondary bifurcation or a fold.
+ */
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "analysis/geometry.h"
+#include "analysis/modes.h"
+#include "analysis/theory.h"
+#include "io/output.h"
+#include "run/run.h"
+#include "run/tube_ops.h"
+
+#define DEG (M_PI / 180.0)
+#define MAXEV 16
+
+typedef struct obs {
+    double gamma, kappa_lids, K_lids, K_med, kappa_med, M, Rx, Ry, lambda, A;
+    int multi, folded;
+} obs;
+
+typedef struct bend {
+    tp_run *r;
+    tube_ctx tc;
+    tp_cont_ops ops;
+    tp_cont_opts co;
+    tp_csv *csv;
+    cJSON *events;
+    tp_theory_onset on;
+    double p_hat;
+    int nev, nevent, step;
+    tp_geom_profile *prof;
+    tp_wrinkle_ws *ws;
+} bend;
+
+/* Observables of a state at theta (the model's theta must be set). */
+static int observe(bend *b, const double *x, double dEdl, obs *o)
+{
+    tp_run *r = b->r;
+    memset(o, 0, sizeof *o);
+    tp_geom_lids_out lo;
+    int rc = tp_geom_kappa_from_lids(r->mesh, x, r->L_p, r->R_p, &lo);
+    if (rc == TP_ERR_NUMERIC) { o->folded = 1; tp_error_clear(); return TP_OK; }
+    if (rc) return rc;
+    o->gamma = lo.gamma;
+    o->kappa_lids = lo.kappa * r->R_p;
+    o->K_lids = o->kappa_lids / (1 + o->kappa_lids);
+    o->M = 0.5 * dEdl / (r->R_p * r->R_p);
+    tp_geom_opts go;
+    tp_geom_opts_default(&go);
+    tp_geom_axis_out ax;
+    rc = tp_geom_axis(r->mesh, x, &go, &ax, b->prof);
+    if (rc == TP_ERR_NUMERIC) { o->folded = 1; tp_error_clear(); return TP_OK; }
+    if (rc) return rc;
+    o->K_med = ax.K * r->R_p;
+    o->kappa_med = ax.kappa * r->R_p;
+    o->Rx = ax.Rx;
+    o->Ry = ax.Ry;
+    tp_wrinkle_opts wo;
+    tp_wrinkle_opts_default(&wo);
+    tp_wrinkle_out wr;
+    if (tp_geom_wrinkles(b->prof, go.end_frac, b->ws, &wo, &wr, NULL) == TP_OK && wr.found) {
+        o->lambda = wr.lambda;
+        o->A = wr.A;
+        o->multi = wr.multi;
+    } else {
+        tp_error_clear(); /* no wrinkle signal: lambda = A = 0 */
+    }
+    return TP_OK;
+}
+
+static const char *const base_cols[] = {
+    "step", "theta_deg", "gamma_deg", "kappa_hat_lids", "K_hat_lids", "K_hat_medial", "kappa_hat_medial",
+    "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
+    "lambda", "A", "neg", "n_eig" };
+#define NBASE ((int)(sizeof base_cols / sizeof base_cols[0]))
+static const char *const tail_cols[] = { "newton_iter", "ds_deg", "residual", "wall_s" };
+#define NTAIL 4
+
+static int open_csv(bend *b)
+{
+    const char *names[NBASE + MAXEV + NTAIL];
+    static char eign[MAXEV][16];
+    int k = 0;
+    for (int i = 0; i < NBASE; i++) names[k++] = base_cols[i];
+    for (int i = 0; i < b->nev; i++) { snprintf(eign[i], sizeof eign[i], "eig%d", i + 1); names[k++] = eign[i]; }
+    for (int i = 0; i < NTAIL; i++) names[k++] = tail_cols[i];
+    char p[1200];
+    int rc = tp_run_path(b->r, "branch.csv", p, sizeof p);
+    if (rc) return rc;
+    b->csv = tp_csv_open_labelled(p, "branch", k, names, 0);
+    return b->csv ? TP_OK : (tp_error_code() ? tp_error_code() : TP_ERR_IO);
+}
+
+static int write_row(bend *b, const char *label, const double *x, const tp_cont_point *pt, const obs *o)
+{
+    tp_run *r = b->r;
+    double term[TP_NTERMS], v[NBASE + MAXEV + NTAIL];
+    tp_model_params_of(r->model)->theta = pt->lam;
+    double E = tp_model_energy(r->model, x, term);
+    tp_theory_point th;
+    double mt = 0, mq = 0;
+    if (tp_theory_point_compute(&b->on, o->K_lids, &th) == TP_OK) { mt = th.tft_M; mq = th.qiu_M; }
+    else tp_error_clear();
+    double base[NBASE] = { b->step, pt->lam / DEG, o->gamma / DEG, o->kappa_lids, o->K_lids, o->K_med,
+                           o->kappa_med, o->M, mt, mq, term[TP_TERM_STRETCH], term[TP_TERM_BEND],
+                           term[TP_TERM_PRESSURE], term[TP_TERM_HANDS], term[TP_TERM_CM], E, o->Rx, o->Ry,
+                           o->lambda, o->A, pt->neg, pt->nevals };
+    int k = 0;
+    for (int i = 0; i < NBASE; i++) v[k++] = base[i];
+    /* Eigenvalues that ARPACK did not deliver are written as 0; n_eig says
+     * how many of eig1.. are meaningful. */
+    for (int i = 0; i < b->nev; i++) v[k++] = i < pt->nevals ? pt->evals[i] : 0.0;
+    v[k++] = pt->iters;
+    v[k++] = pt->ds / (M_SQRT2 * DEG);
+    v[k++] = pt->res;
+    v[k++] = tp_wtime() - r->t_start;
+    tp_count("bend.rows", 1);
+    return tp_csv_row_mixed(b->csv, label, v);
+}
+
+static int write_events(bend *b)
+{
+    char p[1200];
+    int rc = tp_run_path(b->r, "events.json", p, sizeof p);
+    if (rc) return rc;
+    char *s = cJSON_Print(b->events);
+    if (!s) { tp_error_set(TP_ERR_NOMEM, "events.json: out of memory"); return TP_ERR_NOMEM; }
+    rc = tp_write_text_atomic(p, s);
+    free(s);
+    return rc;
+}
+
+static int write_mode(bend *b, int id, const double *x, const double *mode)
+{
+    tp_run *r = b->r;
+    const int nv = r->mesh->nv;
+    double *mag = tp_malloc(sizeof(double) * nv), *u = tp_malloc(sizeof(double) * 3 * nv);
+    if (!mag || !u) { free(mag); free(u); return TP_ERR_NOMEM; }
+    for (int v = 0; v < nv; v++) {
+        mag[v] = sqrt(mode[3 * v] * mode[3 * v] + mode[3 * v + 1] * mode[3 * v + 1] + mode[3 * v + 2] * mode[3 * v + 2]);
+        for (int c = 0; c < 3; c++) u[3 * v + c] = x[3 * v + c] - r->mesh->x0[3 * v + c];
+    }
+    tp_vtu_field f[3] = { { "mode", 3, mode }, { "mode_magnitude", 1, mag }, { "displacement", 3, u } };
+    char name[64], p[1200];
+    snprintf(name, sizeof name, "modes/event_%02d.vtu", id);
+    int rc = tp_run_path(r, name, p, sizeof p);
+    if (!rc) rc = tp_vtu_write(p, r->mesh, x, f, 3);
+    free(mag); free(u);
+    return rc;
+}
+
+static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
+
+/* Handles an event detected by the last step: locate, describe, export,
+ * and (for an instability) switch. On a switch, *xs receives the new state
+ * at *lam_s and *switched = 1. */
+static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, double *lam_prev_lambda,
+                        double *xs, double *lam_s, int *switched, const char **why_stop)
+{
+    tp_run *r = b->r;
+    const int n = 3 * r->mesh->nv;
+    *switched = 0;
+    tp_event ev;
+    double t0 = tp_wtime();
+    int rc = tp_cont_locate(c, kind, &ev);
+    tp_time_add("events.locate", tp_wtime() - t0);
+    if (rc) return rc;
+    const int id = ++b->nevent;
+    tp_model_params_of(r->model)->theta = ev.lam;
+    obs o;
+    if ((rc = observe(b, ev.x, ev.dEdl, &o)) != TP_OK) { tp_event_clear(&ev); return rc; }
+    cJSON *e = cJSON_CreateObject();
+    cJSON_AddItemToArray(b->events, e);
+    cJSON_AddNumberToObject(e, "id", id);
+    cJSON_AddStringToObject(e, "kind", kind == TP_EVENT_FOLD ? "fold" : "bifurcation");
+    cJSON_AddStringToObject(e, "branch", branch == 0 ? "fundamental" : "switched");
+    cJSON_AddNumberToObject(e, "branch_index", branch);
+    cJSON_AddNumberToObject(e, "theta_deg", ev.lam / DEG);
+    cJSON_AddNumberToObject(e, "theta_bracket_deg_lo", ev.lam_bracket[0] / DEG);
+    cJSON_AddNumberToObject(e, "theta_bracket_deg_hi", ev.lam_bracket[1] / DEG);
+    cJSON_AddNumberToObject(e, "location_evaluations", ev.iterations);
+    cJSON_AddNumberToObject(e, "gamma_deg", o.gamma / DEG);
+    cJSON_AddNumberToObject(e, "kappa_hat_lids", o.kappa_lids);
+    cJSON_AddNumberToObject(e, "K_hat_lids", o.K_lids);
+    cJSON_AddNumberToObject(e, "K_hat_medial", o.K_med);
+    cJSON_AddNumberToObject(e, "kappa_hat_medial", o.kappa_med);
+    cJSON_AddNumberToObject(e, "M_hat", o.M);
+    cJSON_AddNumberToObject(e, "neg_before", ev.neg_before);
+    cJSON_AddNumberToObject(e, "neg_after", ev.neg_after);
+    cJSON_AddNumberToObject(e, "multiplicity", ev.multiplicity);
+    cJSON *ea = cJSON_AddArrayToObject(e, "eigenvalues");
+    for (int i = 0; i < ev.nevals; i++) cJSON_AddItemToArray(ea, cJSON_CreateNumber(ev.evals[i]));
+    if (ev.mode) {
+        tp_mode_char mc;
+        if (tp_mode_character(r->mesh, ev.mode, &mc) == TP_OK) {
+            cJSON *m = cJSON_AddObjectToObject(e, "mode");
+            cJSON_AddNumberToObject(m, "z_center_over_L", mc.z_center);
+            cJSON_AddNumberToObject(m, "z_width_over_L", mc.z_width);
+            cJSON_AddNumberToObject(m, "phi_peak_deg", mc.phi_peak_deg);
+            cJSON_AddNumberToObject(m, "angular_extent_deg", mc.extent_deg);
+            cJSON_AddNumberToObject(m, "axial_wavelength", mc.lambda);
+            cJSON_AddNumberToObject(m, "axial_wavenumber", mc.wavenumber);
+            cJSON_AddBoolToObject(m, "multi_wavelength", mc.multi);
+        } else tp_error_clear();
+        if ((rc = write_mode(b, id, ev.x, ev.mode)) != TP_OK) { tp_event_clear(&ev); return rc; }
+        char f[64];
+        snprintf(f, sizeof f, "modes/event_%02d.vtu", id);
+        cJSON_AddStringToObject(e, "file", f);
+    }
+    tp_log(1, "tubepath: event %d: %s at theta %.6f deg, K_hat %.5f (medial %.5f), M_hat %.5f, %d -> %d negative eigenvalues\n",
+           id, kind == TP_EVENT_FOLD ? "fold" : "bifurcation", ev.lam / DEG, o.K_lids, o.K_med, o.M,
+           ev.neg_before, ev.neg_after);
+    const int instability = ev.neg_after > ev.neg_before || kind == TP_EVENT_FOLD;
+    const char *cls = kind == TP_EVENT_FOLD ? "fold" : (instability ? "secondary bifurcation" : "restabilisation");
+    if (instability && r->cs.switch_on && ev.mode) {
+        const double dl = r->cs.switch_dtheta_deg * DEG;
+        double *xref = tp_malloc(sizeof(double) * n);
+        if (!xref) { tp_event_clear(&ev); return TP_ERR_NOMEM; }
+        /* The known branch at the relaxation angle: corrected from the event
+         * state at fixed theta (Newton on g finds the unstable equilibrium).
+         * At a fold there is no known state past it: any stable state counts. */
+        memcpy(xref, ev.x, sizeof(double) * n);
+        double Eref = INFINITY;
+        if (kind != TP_EVENT_FOLD) {
+            int it;
+            double res;
+            if ((rc = tp_cont_newton(&b->ops, xref, ev.lam + dl, b->co.ftol, b->co.xtol, 30, &it, &res)) != TP_OK) { free(xref); tp_event_clear(&ev); return rc; }
+            Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
+        }
+        int found = 0;
+        double Es = 0;
+        t0 = tp_wtime();
+        rc = tp_cont_switch(&b->ops, &b->co, &ev, dl, r->cs.switch_amp * r->mesh->edge_mean, tp_tube_relax, xref,
+                            Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
+        tp_time_add("events.switch", tp_wtime() - t0);
+        free(xref);
+        if (rc) { tp_event_clear(&ev); return rc; }
+        cJSON *sw = cJSON_AddObjectToObject(e, "switch");
+        cJSON_AddBoolToObject(sw, "found", found);
+        cJSON_AddNumberToObject(sw, "theta_deg", (ev.lam + dl) / DEG);
+        if (found) {
+            *switched = 1;
+            *lam_s = ev.lam + dl;
+            tp_model_params_of(r->model)->theta = *lam_s;
+            obs os;
+            if ((rc = observe(b, xs, b->ops.dE_dlam(b->ops.ctx, xs, *lam_s), &os)) != TP_OK) { tp_event_clear(&ev); return rc; }
+            double drop = (o.M - os.M) / fabs(o.M);
+            cJSON_AddNumberToObject(sw, "energy_below_known_branch", isfinite(Eref) ? Eref - Es : 0);
+            cJSON_AddNumberToObject(sw, "M_hat", os.M);
+            cJSON_AddNumberToObject(sw, "torque_drop", drop);
+            cJSON_AddNumberToObject(sw, "lambda", os.lambda);
+            cJSON_AddNumberToObject(sw, "A", os.A);
+            if (os.folded || drop > 0.05) cls = (*nfirst == 0) ? "collapse" : "kink";
+            else if (*nfirst == 0) cls = "wrinkling";
+            else if ((*lam_prev_lambda > 0 && os.lambda > 0 && fabs(os.lambda / *lam_prev_lambda - 1) > 0.15) || os.multi)
+                cls = "multi-wavelength";
+            if (os.lambda > 0) *lam_prev_lambda = os.lambda;
+            char f[64], p[1200];
+            snprintf(f, sizeof f, "states/event_%02d_switched.vtu", id);
+            if (r->cs.write_states && !tp_run_path(r, f, p, sizeof p)) {
+                if ((rc = tp_run_write_state(r, f, xs)) != TP_OK) { tp_event_clear(&ev); return rc; }
+                cJSON_AddStringToObject(sw, "file", f);
+            }
+            if (os.folded) *why_stop = "the state past the event has a folded innermost line (kink): the model is not physical beyond it";
+        } else if (*nfirst == 0) {
+            cls = "instability (no stable state found nearby)";
+        }
+    }
+    if (instability) (*nfirst)++;
+    cJSON_AddStringToObject(e, "classification", cls);
+    /* Theory beside the measurement, for the first instability. */
+    if (instability && *nfirst == 1) {
+        cJSON *th = cJSON_AddObjectToObject(e, "theory");
+        cJSON_AddNumberToObject(th, "tft_K_hat_w", b->on.tft_K_w);
+        cJSON_AddNumberToObject(th, "tft_M_hat_w", b->on.tft_M_w);
+        cJSON_AddNumberToObject(th, "tft_nc_K_hat_w", b->on.tft_nc_K_w);
+        cJSON_AddNumberToObject(th, "qiu_kappa_hat_w", b->on.qiu_kappa_w);
+        cJSON_AddNumberToObject(th, "qiu_K_hat_w", b->on.qiu_K_w);
+        cJSON_AddNumberToObject(th, "qiu_M_hat_w", b->on.qiu_M_w);
+        cJSON_AddNumberToObject(th, "rel_K_medial_vs_qiu", rel(o.K_med, b->on.qiu_K_w));
+        cJSON_AddNumberToObject(th, "rel_K_medial_vs_tft", rel(o.K_med, b->on.tft_K_w));
+        cJSON_AddNumberToObject(th, "rel_M_vs_tft", rel(o.M, b->on.tft_M_w));
+        cJSON_AddNumberToObject(th, "rel_M_vs_qiu", rel(o.M, b->on.qiu_M_w));
+        cJSON *res = cJSON_GetObjectItem(r->summary, "results");
+        cJSON_AddNumberToObject(res, "K_hat_w_medial", o.K_med);
+        cJSON_AddNumberToObject(res, "K_hat_w_lids", o.K_lids);
+        cJSON_AddNumberToObject(res, "M_hat_w", o.M);
+        cJSON_AddNumberToObject(res, "theta_w_deg", ev.lam / DEG);
+    }
+    tp_log(1, "tubepath: event %d classified: %s\n", id, cls);
+    tp_event_clear(&ev);
+    return write_events(b);
+}
+
+int tp_scene_bend(tp_run *r)
+{
+    const tp_case *cs = &r->cs;
+    if (!r->H) {
+        tp_error_set(TP_ERR_INPUT, "protocol.scene = bend needs the Hessian: solver.method = newton or analysis.eigen = true");
+        return TP_ERR_INPUT;
+    }
+    int rc = tp_ramp_pressure(r);
+    if (rc) return rc;
+    tp_model_params *par = tp_model_params_of(r->model);
+    par->terms |= TP_TERM_BIT(TP_TERM_HANDS);
+    if (cs->hands_protocol == TP_HANDS_AFTER_RAMP) {
+        /* The reference protocol turns the hands on now, at theta = 0: a
+         * large non-convex step (the domed lids are pulled flat), solved by
+         * shifted Newton whatever the scene's choice. */
+        tp_solve_opts o = { .ftol = cs->ftol, .xtol = cs->xtol, .maxiter = 10 * cs->maxiter,
+                            .indefinite = TP_INDEF_SHIFT };
+        tp_solve_stats st;
+        par->theta = 0;
+        if ((rc = tp_newton(r->model, r->H, r->x, &o, &st)) != TP_OK) return rc;
+        if (st.reason != TP_CONVERGED) {
+            tp_error_set(TP_ERR_NUMERIC, "switching the hands on after the ramp: newton stopped: %s (rms force %.3e)",
+                         tp_reason_name(st.reason), st.frms);
+            return TP_ERR_NUMERIC;
+        }
+    }
+    bend b;
+    memset(&b, 0, sizeof b);
+    b.r = r;
+    b.tc.r = r;
+    b.ops = tp_tube_ops(&b.tc);
+    b.nev = cs->eigen_on ? (cs->nev > MAXEV ? MAXEV : cs->nev) : 0;
+    b.p_hat = par->p * r->R_p;
+    const double alpha_R = r->u.alpha / r->R_p; /* alpha ~ t / R with the pressurized radius */
+    if ((rc = tp_theory_onset_compute(b.p_hat, alpha_R, &b.on)) != TP_OK) return rc;
+    b.co = (tp_cont_opts){ .ds0 = cs->ds0 * DEG * M_SQRT2, .ds_min = cs->ds_min * DEG * M_SQRT2,
+                           .ds_max = cs->ds_max * DEG * M_SQRT2, .lam_min = -10 * DEG,
+                           .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 12, .corr_target = 4,
+                           .ftol = cs->ftol, .xtol = cs->xtol, .max_angle = 0.3, .event_tol = cs->event_tol,
+                           .nev = b.nev, .direction = 1 };
+    cJSON *res = cJSON_AddObjectToObject(r->summary, "results");
+    cJSON_AddNumberToObject(res, "p_hat", b.p_hat);
+    cJSON_AddNumberToObject(res, "R_pressurized", r->R_p);
+    cJSON_AddNumberToObject(res, "L_pressurized", r->L_p);
+    cJSON *tho = cJSON_AddObjectToObject(res, "theory");
+    cJSON_AddNumberToObject(tho, "alpha", alpha_R);
+    cJSON_AddNumberToObject(tho, "tft_K_hat_w", b.on.tft_K_w);
+    cJSON_AddNumberToObject(tho, "tft_M_hat_w", b.on.tft_M_w);
+    cJSON_AddNumberToObject(tho, "qiu_kappa_hat_w", b.on.qiu_kappa_w);
+    cJSON_AddNumberToObject(tho, "qiu_K_hat_w", b.on.qiu_K_w);
+    cJSON_AddNumberToObject(tho, "qiu_M_hat_w", b.on.qiu_M_w);
+    cJSON_AddNumberToObject(tho, "lambda_sw", b.on.lambda_sw);
+    b.events = cJSON_CreateArray();
+    b.prof = tp_geom_profile_create(r->mesh->nring);
+    b.ws = tp_wrinkle_ws_create();
+    char dirs[1200];
+    tp_run_path(r, "modes", dirs, sizeof dirs);
+    mkdir(dirs, 0777);
+    tp_run_path(r, "states", dirs, sizeof dirs);
+    mkdir(dirs, 0777);
+    if (!b.events || !b.prof || !b.ws || (rc = open_csv(&b)) != TP_OK) {
+        rc = rc ? rc : TP_ERR_NOMEM;
+        goto out;
+    }
+    rc = write_events(&b);
+    double *xs = tp_malloc(sizeof(double) * 3 * r->mesh->nv);
+    if (!xs) { rc = TP_ERR_NOMEM; goto out; }
+    const char *why_stop = NULL;
+    int branch = 0, nfirst = 0;
+    double lam0 = 0, last_lambda = 0;
+    const double *x_start = r->x;
+    char label[32] = "fundamental";
+    while (!rc && !why_stop) {
+        tp_cont *c = tp_cont_create(&b.ops, &b.co, x_start, lam0);
+        if (!c) { rc = TP_ERR_NOMEM; break; }
+        tp_cont_point pt;
+        if ((rc = tp_cont_describe(c, &pt)) != TP_OK) { tp_cont_free(&c); break; }
+        obs o;
+        par->theta = pt.lam;
+        if ((rc = observe(&b, tp_cont_x(c), pt.dEdl, &o)) != TP_OK || (rc = write_row(&b, label, tp_cont_x(c), &pt, &o))) {
+            tp_cont_free(&c);
+            break;
+        }
+        int switched = 0;
+        while (!rc && !why_stop && !switched) {
+            if (b.step >= cs->max_steps) { why_stop = "protocol.max_steps reached"; break; }
+            int ev;
+            tp_reason why;
+            double t0 = tp_wtime();
+            rc = tp_cont_step(c, &pt, &ev, &why);
+            tp_time_add("cont.step", tp_wtime() - t0);
+            if (rc) break;
+            if (why == TP_STEP_TOO_SMALL) {
+                tp_run_warn(r, "%s", tp_error_msg());
+                tp_error_clear();
+                why_stop = "the continuation step fell below protocol.ds_min (see warnings)";
+                break;
+            }
+            b.step++;
+            par->theta = pt.lam;
+            if ((rc = observe(&b, tp_cont_x(c), pt.dEdl, &o)) != TP_OK) break;
+            if ((rc = write_row(&b, label, tp_cont_x(c), &pt, &o)) != TP_OK) break;
+            tp_log(1, "  [%s] step %4d  theta %8.4f deg  K_hat %.5f  M_hat %.6f  neg %d  newton %d  ds %.3g deg\n", label,
+                   b.step, pt.lam / DEG, o.K_lids, o.M, pt.neg, pt.iters, pt.ds / (M_SQRT2 * DEG));
+            if (ev != TP_EVENT_NONE) {
+                double ls;
+                rc = handle_event(&b, c, ev, branch, &nfirst, &last_lambda, xs, &ls, &switched, &why_stop);
+                if (rc) break;
+                if (switched) {
+                    branch++;
+                    snprintf(label, sizeof label, "b%d", branch);
+                    lam0 = ls;
+                    x_start = xs;
+                }
+            }
+            if (o.folded) why_stop = "the innermost line folded (kink): the model is not physical beyond it";
+            else if (why == TP_MAXITER) why_stop = "theta reached protocol.theta_max_deg";
+            else if (o.K_lids > cs->kappa_max) why_stop = "K_hat reached protocol.kappa_max";
+        }
+        if (!switched) memcpy(r->x, tp_cont_x(c), sizeof(double) * 3 * r->mesh->nv);
+        tp_cont_free(&c);
+    }
+    if (!rc && !why_stop) why_stop = "unknown";
+    if (why_stop) {
+        cJSON_AddStringToObject(r->summary, "stop", why_stop);
+        tp_log(1, "tubepath: branch stopped: %s\n", why_stop);
+    }
+    cJSON_AddNumberToObject(res, "events", b.nevent);
+    cJSON_AddNumberToObject(res, "steps", b.step);
+    if (!rc && cs->write_states) rc = tp_run_write_state(r, "state_final.vtu", r->x);
+    if (!rc && cs->write_hessian) {
+        char p[1200];
+        if (!(rc = tp_run_path(r, "hessian_final.mtx", p, sizeof p))) {
+            tp_factor_info fi;
+            rc = b.ops.factor(b.ops.ctx, r->x, par->theta, 0, &fi);
+            if (!rc) rc = tp_hess_write_mm(r->H, p);
+        }
+    }
+    free(xs);
+out:
+    if (b.csv) { int crc = tp_csv_close(&b.csv); if (!rc) rc = crc; }
+    if (b.events) { if (!rc) rc = write_events(&b); cJSON_Delete(b.events); }
+    tp_geom_profile_free(&b.prof);
+    tp_wrinkle_ws_free(&b.ws);
+    return rc;
+}

@@ -1,0 +1,102 @@
+/* tube_ops.c - the tube as a continuation problem (cont.h): lambda is the
+ * lid target angle theta, x the vertex positions; the fixed vertex of the
+ * Hessian (linalg.h) is the constrained coordinate (its gradient entries are
+ * zeroed, so the corrector never moves it).
+ *
+ * Factorization: supernodal LL^T first (the fast path on stable states);
+ * when H is not positive definite, simplicial LDL^T, which factors an
+ * indefinite nonsingular H and gives its exact inertia. Eigenpairs: ARPACK
+ * shift-invert at sigma slightly below zero (-1e-7 times the diagonal scale
+ * ks), so the eigenvalues nearest zero, negative ones included, converge
+ * first; no deflation is needed because the translations are removed by the
+ * fixed vertex and the axial rotation at theta = 0 by the gauge term of the
+ * model.
+ */
+#include "run/tube_ops.h"
+
+#include <string.h>
+
+static void zero_fixed(tube_ctx *t, double *g)
+{
+    int f = tp_hess_fixed_vertex(t->r->H);
+    g[3 * f] = g[3 * f + 1] = g[3 * f + 2] = 0;
+}
+
+static double op_energy(void *ctx, const double *x, double lam)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    return tp_model_energy(t->r->model, x, NULL);
+}
+static int op_grad(void *ctx, const double *x, double lam, double *g)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    (void)tp_model_gradient(t->r->model, x, g, NULL);
+    zero_fixed(t, g);
+    return TP_OK;
+}
+static int op_gl(void *ctx, const double *x, double lam, double *dg)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    tp_model_dgrad_dtheta(t->r->model, x, dg);
+    zero_fixed(t, dg);
+    return TP_OK;
+}
+static double op_El(void *ctx, const double *x, double lam)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    return tp_model_dE_dtheta(t->r->model, x);
+}
+static int op_factor(void *ctx, const double *x, double lam, int want_inertia, tp_factor_info *fi)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    int rc = tp_model_hessian(t->r->model, x, t->r->H);
+    if (!rc) rc = tp_hess_factor(t->r->H, 0.0, TP_FACTOR_LLT, fi);
+    if (!rc && !fi->posdef) {
+        rc = tp_hess_factor(t->r->H, 0.0, TP_FACTOR_LDLT, fi);
+        tp_count("tube.ldlt", 1);
+    }
+    if (!rc && fi->posdef) fi->neg = 0;
+    return rc;
+}
+static int op_solve(void *ctx, const double *b, double *y)
+{
+    tube_ctx *t = ctx;
+    return tp_hess_solve(t->r->H, b, y);
+}
+static int op_eigs(void *ctx, const double *x, double lam, int k, const double *warm, double *ev, double *vec)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    int rc = tp_model_hessian(t->r->model, x, t->r->H);
+    if (rc) return -rc;
+    tp_eig_opts eo = { .k = k, .sigma = -1e-7 * t->r->u.ks, .tol = t->r->cs.eig_tol, .maxiter = 3000, .ncv = 0 };
+    return tp_eigs_smallest(t->r->H, &eo, NULL, 0, warm, ev, vec);
+}
+
+tp_cont_ops tp_tube_ops(tube_ctx *t)
+{
+    tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .ctx = t, .energy = op_energy,
+                      .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
+                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL };
+    return o;
+}
+
+int tp_tube_relax(void *ctx, double *x, double lam)
+{
+    tube_ctx *t = ctx;
+    tp_model_params_of(t->r->model)->theta = lam;
+    tp_solve_opts o = { .ftol = 1e3 * t->r->cs.ftol, .xtol = 1e3 * t->r->cs.xtol,
+                        .maxiter = (int)t->r->cs.relax_maxiter, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats st;
+    double t0 = tp_wtime();
+    int rc = tp_nlcg(t->r->model, tp_hess_fixed_vertex(t->r->H), x, &o, &st);
+    tp_time_add("relax.nlcg", tp_wtime() - t0);
+    tp_count("relax.calls", 1);
+    tp_log(1, "  relax: %d CG iterations, rms force %.3e (%s)\n", st.iter, st.frms, tp_reason_name(st.reason));
+    return rc;
+}

@@ -1,0 +1,15 @@
+/* tube_ops.h - the tube as a tp_cont_ops problem in the lid angle theta,
+ * and its relaxation by nonlinear CG (for branch switching). */
+#ifndef TP_TUBE_OPS_H
+#define TP_TUBE_OPS_H
+
+#include "cont/cont.h"
+#include "run/run.h"
+
+typedef struct tube_ctx { tp_run *r; } tube_ctx;
+
+tp_cont_ops tp_tube_ops(tube_ctx *t);
+/* tp_relax_fn: CG at fixed theta to 1e3 times the scene's tolerances. */
+int tp_tube_relax(void *ctx, double *x, double lam);
+
+#endif
