@@ -49,6 +49,10 @@ void tp_hess_zero(tp_hess *H);              /* blocks and low-rank terms */
  * a gauge mode rather than physics (reported separately, deflated in eigen
  * solves). Returns TP_OK or TP_ERR_INTERNAL when max_rank is exceeded. */
 int tp_hess_add_lowrank(tp_hess *H, const double *u, double c, int gauge);
+/* The low-rank terms held: their number, and term r's vector (3 nv, full
+ * coordinates; NULL if r is out of range) with its c and gauge flag. */
+int tp_hess_rank(const tp_hess *H);
+const double *tp_hess_lowrank(const tp_hess *H, int r, double *c, int *gauge);
 
 /* Factors H + shift I on the free coordinates (values copied from the
  * blocks into the CSC matrix, then CHOLMOD numeric factorization). With
@@ -75,7 +79,10 @@ int tp_hess_write_mm(const tp_hess *H, const char *path);
  * out. warm (length 3 nv, may be NULL) starts the iteration. evals ascending;
  * evecs (k x 3 nv, may be NULL) unit vectors on the full coordinates (fixed
  * vertex 0). Returns the number converged (< k means ARPACK did not converge
- * all; reported by the caller) or a negative error code. */
+ * all; reported by the caller) or a negative error code. The vectors of
+ * gauge-marked low-rank terms are deflated as well. Side effect: H is
+ * refactored as H - sigma I, overwriting the caller's last factorization.
+ * ARPACK is not thread-safe: one eigen-solve at a time per process. */
 typedef struct tp_eig_opts { int k; double sigma; double tol; int maxiter; int ncv; } tp_eig_opts;
 int tp_eigs_smallest(tp_hess *H, const tp_eig_opts *o, const double *defl, int ndefl,
                      const double *warm, double *evals, double *evecs);
