@@ -159,7 +159,7 @@ int tp_model_hessian(tp_model *M, const double *x, tp_hess *H)
             }
         }
     }
-    if (!rc && M->par.gauge_rotation && M->par.theta == 0.0) rc = tp_model_add_gauge(M, x, H);
+    if (!rc && M->par.gauge_rotation) rc = tp_model_add_gauge(M, x, H);
     tp_time_add("model.hess", tp_wtime() - t0);
     return rc;
 }

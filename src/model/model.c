@@ -1,22 +1,10 @@
 /* model.c - the energy model object: creation (mesh and parameter checks,
  * edge classes, lid triangle list, colourings), the deterministic sum, and
- * the gauge term of the Hessian.
+ * freeing and accessors (the gauge term is in gauge.c).
  *
  * E = E_s + E_b - p V + E_tau + E_cm (model.h); each active term (params.terms)
  * is evaluated by its own file (stretch.c, bend.c, pressure.c, hands.c, cm.c)
  * through the dispatch in eval.c, and counted ("<term>.energy|grad|hess").
- *
- * Gauge term. While the two lid targets are coaxial (theta == 0 exactly) the
- * energy is invariant under rotation about the tube axis: the Hessian then has
- * a zero mode that the fixed vertex does not remove (it removes translations
- * only). With params.gauge_rotation set, tp_model_hessian adds
- *     c r r^T,  r_i = e_z x (x_i - x_f) / |.|,  c = ks,
- * (x_f the fixed vertex of H, around which that mode turns the mesh) as a
- * low-rank term flagged gauge. It enters the Hessian only, never E or g. By
- * the invariance, g . r = 0 at theta = 0, so adding c r r^T changes Newton's
- * steps (it removes their component along the mode) but never the
- * equilibria, which are zeros of g. At theta != 0 the mode is soft but
- * physical and nothing is added.
  *
  * Failure modes: inconsistent meshes (edges not shared by exactly two
  * triangles, triangle or hinge vertices out of range or repeated) and
@@ -245,6 +233,8 @@ void tp_model_free(tp_model **Mp)
     free(M->ework);
     free(M->part);
     free(M->vec);
+    free(M->roll_nb);
+    free(M->roll_dphi);
     free(M->lt);
     free(M->lt_vert);
     colour_free(&M->ce);
@@ -261,29 +251,3 @@ void tp_model_free(tp_model **Mp)
 tp_model_params *tp_model_params_of(tp_model *M) { return &M->par; }
 const tp_mesh *tp_model_mesh(const tp_model *M) { return M->m; }
 
-int tp_model_add_gauge(tp_model *M, const double *x, tp_hess *H)
-{
-    const tp_mesh *m = M->m;
-    const int f = tp_hess_fixed_vertex(H);
-    if (f < 0 || f >= m->nv) {
-        tp_error_set(TP_ERR_INPUT, "model: gauge: fixed vertex %d out of range", f);
-        return TP_ERR_INPUT;
-    }
-    double nrm = 0;
-    for (int v = 0; v < m->nv; v++) {
-        const double dx = x[3 * v] - x[3 * f], dy = x[3 * v + 1] - x[3 * f + 1];
-        M->vec[3 * v] = -dy; /* e_z x (dx, dy, dz) */
-        M->vec[3 * v + 1] = dx;
-        M->vec[3 * v + 2] = 0;
-        nrm += dx * dx + dy * dy;
-    }
-    nrm = sqrt(nrm);
-    if (!(nrm > 0) || !isfinite(nrm)) {
-        tp_error_set(TP_ERR_NUMERIC, "model: gauge: rotation generator has norm %g", nrm);
-        return TP_ERR_NUMERIC;
-    }
-    for (int k = 0; k < 3 * m->nv; k++) M->vec[k] /= nrm;
-    const double c = M->par.ks > 0 ? M->par.ks : 1.0; /* any lattice-scale stiffness */
-    tp_count("model.gauge", 1);
-    return tp_hess_add_lowrank(H, M->vec, c, 1);
-}

@@ -35,8 +35,8 @@ typedef struct tp_model_params {
     double lid_factor;    /* multiplies ks and kb of lid-interior edges and hinges */
     int rim_stiff;        /* 0: rim hinges free (reference code); 1: stiffness kb */
     unsigned terms;       /* TP_TERM_BIT mask of active terms */
-    int gauge_rotation;   /* 1: add the axial-rotation gauge term to the Hessian
-                             while theta == 0 (see model.c); never to E or g */
+    int gauge_rotation;   /* 1: add the roll gauge term (gauge.c) to the Hessian
+                             at every theta; never to E or g */
 } tp_model_params;
 
 typedef struct tp_model tp_model;

@@ -47,6 +47,10 @@ struct tp_model {
     const tp_hess *hc;
     int hc_nblocks;
     int *eblk, *tblk, *hblk;
+    /* Roll generator (gauge.c), built on first use: for ring vertices the
+     * previous and next vertex of the ring by angle and their angular gap. */
+    int *roll_nb;            /* 2 nv (-1 for lid-interior vertices) */
+    double *roll_dphi;       /* nv */
 };
 
 /* Counter names: [0] energy, [1] grad, [2] hess, per term. */
@@ -61,7 +65,7 @@ static inline int tp_model_active(const tp_model *M, int t)
 double tp_model_sum(tp_model *M, const double *v, int n);
 /* Records TP_ERR_NUMERIC for element `bad` of the kind `what` ("edge", ...). */
 int tp_model_bad(const char *term, const char *what, int bad);
-/* Adds the axial-rotation gauge term to H (model.c). */
+/* Adds the roll gauge term to H (gauge.c). */
 int tp_model_add_gauge(tp_model *M, const double *x, tp_hess *H);
 
 /* Per-term kernels: E receives the term's energy (the sign it enters E with). */
