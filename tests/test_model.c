@@ -340,17 +340,28 @@ static void test_rotation(void **s)
     tp_mesh_free(&m);
 }
 
-/* The gauge term: at theta == 0 one extra low-rank term (flagged gauge, unit
- * vector, zero at the fixed vertex, weight ks) and nothing else changes; at
- * theta != 0 none. */
+/* The roll gauge term (gauge.c): one extra low-rank term (flagged gauge,
+ * unit vector, zero at the fixed vertex, weight ks) at every theta, with E,
+ * g and the blocks unchanged. On a mirror-symmetric (x -> -x) state with the
+ * fixed vertex on the mirror plane the roll is mirror-antisymmetric, so the
+ * gradient is orthogonal to it to round-off: the term never moves an
+ * equilibrium there. On the reference (axisymmetric) state the roll is the
+ * rotation about the axis; with the terms for which that state is an
+ * equilibrium at theta = 0 (springs at rest, flat lids on target, lids
+ * aligned) it is a zero mode of the true Hessian, to round-off. */
 static void test_gauge(void **s)
 {
     (void)s;
     tp_mesh *m = tube(TP_ALIGN_CIRCUMFERENTIAL, 0.35);
-    const int n = 3 * m->nv, fv = 11;
-    double *x = deformed(m, 8), *g0 = malloc(sizeof *g0 * n), *g1 = malloc(sizeof *g1 * n);
+    const int n = 3 * m->nv;
+    int fv = -1;
+    for (int v = 0; v < m->nv && fv < 0; v++)
+        if (m->ring[v] == m->nring / 2 && fabs(m->x0[3 * v]) < 1e-12 && m->x0[3 * v + 1] > 0) fv = v;
+    assert_true(fv >= 0);
+    double *x = malloc(sizeof *x * n), *g0 = malloc(sizeof *g0 * n), *g1 = malloc(sizeof *g1 * n);
+    double *Hr = malloc(sizeof *Hr * n);
+    bend_map(m, 0.25, x); /* mirror-symmetric */
     tp_model_params p = params(ALL_TERMS, 0);
-    p.theta = 0;
     tp_model *M = tp_model_create(m, &p);
     tp_hess *H = tp_hess_create(m, fv, 4);
     assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
@@ -378,17 +389,28 @@ static void test_gauge(void **s)
     }
     assert_close(rr, 1.0, 1e-14);
     assert_true(r[3 * fv] == 0 && r[3 * fv + 1] == 0 && r[3 * fv + 2] == 0);
-    assert_close(gr, 0.0, 1e-12 * sqrt((double)n) * vmax(g0, n)); /* g . r = 0 at theta = 0 */
-    for (int v = 0; v < m->nv; v++) /* r_v parallel to e_z x (x_v - x_f) */
-        assert_close(r[3 * v] * (x[3 * v] - x[3 * fv]) + r[3 * v + 1] * (x[3 * v + 1] - x[3 * fv + 1]),
-                     0.0, 1e-15);
+    /* n terms of size |g| |r_k| cancel in pairs: round-off n eps |g|_max. */
+    assert_close(gr, 0.0, 64 * n * 2.2e-16 * vmax(g0, n));
 
-    tp_model_params_of(M)->theta = 1e-3;
-    assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
-    assert_int_equal(tp_hess_rank(H), 2);
+    /* Axisymmetric reference at theta = 0: the roll is a zero mode. */
+    tp_model_params_of(M)->theta = 0;
+    tp_model_params_of(M)->terms = TP_TERM_BIT(TP_TERM_STRETCH) | TP_TERM_BIT(TP_TERM_HANDS) | TP_TERM_BIT(TP_TERM_CM);
+    assert_int_equal(tp_model_hessian(M, m->x0, H), TP_OK);
+    r = tp_hess_lowrank(H, 2, &c, &gauge);
+    double *rc = malloc(sizeof *rc * n);
+    memcpy(rc, r, sizeof *rc * n);
+    tp_model_params_of(M)->gauge_rotation = 0; /* the true Hessian */
+    assert_int_equal(tp_model_hessian(M, m->x0, H), TP_OK);
+    tp_hess_matvec(H, rc, Hr);
+    double rHr = 0, diag = 0;
+    for (int k = 0; k < n; k++) rHr += rc[k] * Hr[k];
+    for (int v = 0; v < m->nv; v++) diag = fmax(diag, tp_hess_blocks(H)[9 * tp_hess_block_index(H, v, v)]);
+    assert_close(rHr, 0.0, 1e-10 * diag);
+    free(rc);
     free(B0);
     free(g0);
     free(g1);
+    free(Hr);
     tp_hess_free(&H);
     tp_model_free(&M);
     free(x);

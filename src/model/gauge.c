@@ -6,7 +6,9 @@
  * unchanged, bent or not. Its generator at a state x is the "roll"
  *     r_v = dx_v / dpsi,
  * approximated on ring vertices by the centred difference along their ring,
- * (x_next - x_prev) / (phi_next - phi_prev), and on lid-interior vertices by
+ * (x_next - x_prev) / (2 sin((phi_next - phi_prev) / 2)) (the chord of a
+ * circle, so that on a round ring it is exactly the rotation e_z x (x - axis)
+ * of unit rate), and on lid-interior vertices by
  * the spin of the lid about its mean outward normal n_l,
  * s_l n_l x (x_v - c_l) (s_l = -1 on the left lid, whose outward normal is
  * -z, so that both ends turn the same way). Minus its value at the fixed
@@ -74,7 +76,7 @@ static int build_neighbours(tp_model *M)
             M->roll_nb[2 * v + 1] = q->v;
             double d = q->phi - p->phi;
             if (d <= 0) d += 2 * M_PI;
-            M->roll_dphi[v] = d;
+            M->roll_dphi[v] = 2 * sin(0.5 * d);
         }
     }
     free(start); free(a); free(fill);

@@ -50,7 +50,7 @@ struct tp_model {
     /* Roll generator (gauge.c), built on first use: for ring vertices the
      * previous and next vertex of the ring by angle and their angular gap. */
     int *roll_nb;            /* 2 nv (-1 for lid-interior vertices) */
-    double *roll_dphi;       /* nv */
+    double *roll_dphi;       /* nv: chord factor 2 sin(gap / 2) */
 };
 
 /* Counter names: [0] energy, [1] grad, [2] hess, per term. */
