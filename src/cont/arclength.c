@@ -77,10 +77,19 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
          * tolerance that no longer decreases (the round-off floor, where
          * the step is noise of size cond(H) eps and cannot shrink). */
         if (r < c->o.ftol && (step < c->o.xtol || r > 0.5 * rprev)) { *ok = 1; *lam = l; return TP_OK; }
+        const double r_before = rprev;
         rprev = r;
         if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol)) return TP_OK;
-        tp_factor_info fi;
-        if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
+        /* Chord steps: keep the factorization in place (from the last point
+         * described, or from the previous iteration) while the residual
+         * falls at least fourfold per iteration; refactor at the iterate
+         * otherwise. The residual is always the exact one, so the corrector
+         * converges to the same point, only with fewer factorizations. */
+        tp_factor_info fi = { 0 };
+        if (it > 0 && r > 0.25 * r_before) {
+            if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
+            tp_count("cont.corrector_factor", 1);
+        }
         if ((rc = c->ops.dgrad_dlam(c->ops.ctx, x, l, c->dg)) != TP_OK) return rc;
         if ((rc = c->ops.solve(c->ops.ctx, g, a)) != TP_OK) return rc;
         if ((rc = c->ops.solve(c->ops.ctx, c->dg, b)) != TP_OK) return rc;
@@ -99,7 +108,6 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         l += dl;
         step = sqrt(ss / c->ops.nnode) + fabs(dl);
         tp_count("cont.corrector_iter", 1);
-        if (getenv("TP_DEBUG_CONT")) fprintf(stderr, "corr it %d res %.3e dl %.3e step %.3e den %.3e neg %d\n", it, r, dl, step, den, fi.neg);
     }
     return TP_OK;
 }
@@ -156,8 +164,9 @@ int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
         if (got < 0) return -got;
         pt->nevals = got;
         if (got < k) tp_count("cont.eigs_unconverged", 1);
-        /* eigs may have overwritten the factorization (shift-invert). */
-        if ((rc = c->ops.factor(c->ops.ctx, x, lam, 0, &fi)) != TP_OK) return rc;
+        /* The eigen-solver leaves its own factorization, of H - sigma I with
+         * sigma a tiny shift: the tangent and the next chord corrector use
+         * it as they would H's (both tolerate an approximate matrix). */
     }
     if (!isfinite(pt->E) || !isfinite(pt->dEdl)) {
         tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite energy or dE/dlambda at lambda = %.10g", lam);
@@ -212,6 +221,13 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             if (acos(fmax(-1.0, fmin(1.0, cosang))) > c->o.max_angle && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_angle", 1);
+            }
+            /* Several eigenvalues crossing zero in one step: retry shorter so
+             * that each crossing is bracketed alone, down to ds0/16 (below
+             * that they are reported together, as a multiple event). */
+            if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 16 && c->ds > 2 * c->o.ds_min) {
+                ok = 0;
+                tp_count("cont.rejected_crossings", 1);
             }
         } else {
             tp_count("cont.rejected_corrector", 1);

@@ -9,6 +9,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -250,7 +251,11 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
         }
     }
     const double wall = tp_wtime() - r.t_start;
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    const double peak_mb = ru.ru_maxrss / 1024.0; /* Linux: kilobytes */
     cJSON_AddNumberToObject(r.summary, "wall_seconds", wall);
+    cJSON_AddNumberToObject(r.summary, "peak_memory_MB", peak_mb);
     cJSON_AddStringToObject(r.summary, "status", rc ? "failed" : "completed");
     if (rc) {
         cJSON_AddStringToObject(r.summary, "error", tp_error_msg());
@@ -267,7 +272,7 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     free(js);
     if (wrc) tp_log(0, "tubepath: error: %s\n", tp_error_msg());
     if (!tp_run_path(&r, "RUNNING", p, sizeof p)) unlink(p);
-    tp_log(1, "tubepath: %s in %.1f s; results in %s/\n", rc ? "failed" : "done", wall, r.dir);
+    tp_log(1, "tubepath: %s in %.1f s, peak memory %.0f MB; results in %s/\n", rc ? "failed" : "done", wall, peak_mb, r.dir);
     tp_run_free(&r);
     if (rc == TP_ERR_INPUT) return 2;
     return rc || wrc ? 1 : 0;

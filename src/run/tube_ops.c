@@ -89,14 +89,29 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
 int tp_tube_relax(void *ctx, double *x, double lam)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
-    tp_solve_opts o = { .ftol = 1e3 * t->r->cs.ftol, .xtol = 1e3 * t->r->cs.xtol,
-                        .maxiter = (int)t->r->cs.relax_maxiter, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_run *r = t->r;
+    tp_model_params_of(r->model)->theta = lam;
+    tp_solve_opts o = { .ftol = 1e3 * r->cs.ftol, .xtol = 1e3 * r->cs.xtol,
+                        .maxiter = (int)r->cs.relax_maxiter, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
     tp_solve_stats st;
     double t0 = tp_wtime();
-    int rc = tp_nlcg(t->r->model, tp_hess_fixed_vertex(t->r->H), x, &o, &st);
+    int rc = tp_nlcg(r->model, tp_hess_fixed_vertex(r->H), x, &o, &st);
     tp_time_add("relax.nlcg", tp_wtime() - t0);
     tp_count("relax.calls", 1);
     tp_log(1, "  relax: %d CG iterations, rms force %.3e (%s)\n", st.iter, st.frms, tp_reason_name(st.reason));
+    if (rc) return rc;
+    /* Then minimise with shifted Newton: unlike the plain Newton polish, it
+     * only accepts steps that lower the energy, so a state that CG left near
+     * the unstable branch (the energy landscape is flat just past a
+     * bifurcation) moves down along the negative curvature instead of back
+     * onto the saddle. */
+    o.ftol = r->cs.ftol;
+    o.xtol = r->cs.xtol;
+    o.maxiter = 10 * r->cs.maxiter;
+    t0 = tp_wtime();
+    rc = tp_newton(r->model, r->H, x, &o, &st);
+    tp_time_add("relax.newton", tp_wtime() - t0);
+    tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted), rms force %.3e (%s)\n", st.iter, st.nshift,
+           st.frms, tp_reason_name(st.reason));
     return rc;
 }
