@@ -52,6 +52,7 @@ $(BUILD)/tests/%: tests/%.c tests/testutil.h $(BUILD)/libtubepath.a $(HDRS)
 
 unit-test: $(TESTS) $(BUILD)/tubepath
 	@set -e; for t in $(TESTS); do echo "== $$t"; OMP_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 TP_BIN=$(BUILD)/tubepath $$t; done
+	@if [ -z "$$TP_ASAN" ] && [ -x tests/test_tools.sh ]; then echo "== tests/test_tools.sh"; TP_BIN=$(BUILD)/tubepath tests/test_tools.sh; fi
 
 # The same tests, rebuilt with AddressSanitizer and UBSan in a separate tree.
 asan-test:
@@ -64,8 +65,11 @@ test: unit-test
 quickstart: $(BUILD)/tubepath
 	$(BUILD)/tubepath run cases/quickstart.ini
 
-bench: $(BUILD)/tubepath
-	bench/run
+$(BUILD)/bench: bench/bench.c $(BUILD)/libtubepath.a $(HDRS)
+	$(CC) $(CFLAGS) $< -o $@ $(BUILD)/libtubepath.a $(LDFLAGS) $(LDLIBS)
+
+bench: $(BUILD)/tubepath $(BUILD)/bench
+	TP_BIN=$(BUILD)/tubepath TP_BENCH=$(BUILD)/bench bench/run
 
 install: $(BUILD)/tubepath
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/share/tubepath

@@ -3,6 +3,7 @@
  *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]
  *   tubepath help keys [--markdown]
  *   tubepath theory [options]        (see tubepath theory --help)
+ *   tubepath plot RUN_DIR...         (tools/plot.py through /usr/bin/python3)
  *   tubepath version
  *
  * Exit status: 0 success, 1 the run failed (numerical or I/O, reason
@@ -14,6 +15,7 @@
 #include <string.h>
 
 #include "analysis/theory.h"
+#include "cli/cli.h"
 #include "core/core.h"
 #include "io/case.h"
 #include "run/run.h"
@@ -27,6 +29,7 @@ static void usage(FILE *f)
             "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
+            "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
             "  tubepath version\n\n"
             "exit status: 0 done, 1 run failed (reason printed), 2 bad input\n",
             TP_VERSION);
@@ -75,6 +78,7 @@ int main(int argc, char **argv)
     const char *cmd = argv[1];
     if (!strcmp(cmd, "run")) return cmd_run(argc - 2, argv + 2);
     if (!strcmp(cmd, "theory")) return tp_cmd_theory(argc - 1, argv + 1);
+    if (!strcmp(cmd, "plot")) return tp_cmd_plot(argc - 1, argv + 1);
     if (!strcmp(cmd, "help")) {
         if (argc >= 3 && !strcmp(argv[2], "keys")) {
             tp_case_print_keys(stdout, argc >= 4 && !strcmp(argv[3], "--markdown"));

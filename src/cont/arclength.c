@@ -223,9 +223,11 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 tp_count("cont.rejected_angle", 1);
             }
             /* Several eigenvalues crossing zero in one step: retry shorter so
-             * that each crossing is bracketed alone, down to ds0/16 (below
-             * that they are reported together, as a multiple event). */
-            if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 16 && c->ds > 2 * c->o.ds_min) {
+             * that each crossing is bracketed alone, down to ds0/4 (below
+             * that they are reported together, as a multiple event: the
+             * wrinkle modes of a finite tube come in nearly degenerate
+             * pairs, symmetric and antisymmetric about its middle). */
+            if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_crossings", 1);
             }
@@ -257,8 +259,12 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         tp_count("cont.steps", 1);
         if ((c->prev.tl > 0) != (tln > 0)) *event = TP_EVENT_FOLD;
         else if (np.neg != c->prev.neg) *event = TP_EVENT_BIFURCATION;
-        double f = sqrt((double)c->o.corr_target / (iters > 0 ? iters : 1));
-        c->ds = fmin(c->o.ds_max, c->ds * fmin(2.0, fmax(0.5, f)));
+        /* Step control on the corrector's effort: grow by 1.5 when it took
+         * at most corr_target - 2 iterations, shrink by 0.7 beyond
+         * corr_target + 2 (chord iterations are cheap: the band is wide). */
+        if (iters <= c->o.corr_target - 2) c->ds *= 1.5;
+        else if (iters > c->o.corr_target + 2) c->ds *= 0.7;
+        c->ds = fmin(c->o.ds_max, c->ds);
         *reason = (ln > c->o.lam_max || ln < c->o.lam_min) ? TP_MAXITER : TP_CONVERGED;
         return TP_OK;
     }

@@ -17,8 +17,9 @@
  * w is fixed on the first step so that the first tangent has equal x and
  * lambda parts: ds is then about sqrt(2) times the change in lambda.
  *
- * Step control: the next ds is ds * clamp(sqrt(n_target / n_iter), 0.5, 2),
- * cut in half when the tangent turns by more than max_angle, when the
+ * Step control: the next ds grows by 1.5 after an easy step (at most
+ * corr_target - 2 corrector iterations), shrinks by 0.7 after a hard one
+ * (more than corr_target + 2), is cut in half when the tangent turns by more than max_angle, when the
  * corrector fails (no convergence in corr_maxit iterations, growing
  * residual, non-finite values), and limited to [ds_min, ds_max]; a step
  * below ds_min stops the branch with TP_STEP_TOO_SMALL.

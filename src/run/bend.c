@@ -333,7 +333,7 @@ int tp_scene_bend(tp_run *r)
          * large non-convex step (the domed lids are pulled flat), solved by
          * shifted Newton whatever the scene's choice. */
         tp_solve_opts o = { .ftol = cs->ftol, .xtol = cs->xtol, .maxiter = 10 * cs->maxiter,
-                            .indefinite = TP_INDEF_SHIFT };
+                            .indefinite = TP_INDEF_SHIFT, .shift0 = TP_SHIFT_FLOOR * r->u.ks };
         tp_solve_stats st;
         par->theta = 0;
         if ((rc = tp_newton(r->model, r->H, r->x, &o, &st)) != TP_OK) return rc;
@@ -354,7 +354,7 @@ int tp_scene_bend(tp_run *r)
     if ((rc = tp_theory_onset_compute(b.p_hat, alpha_R, &b.on)) != TP_OK) return rc;
     b.co = (tp_cont_opts){ .ds0 = cs->ds0 * DEG * M_SQRT2, .ds_min = cs->ds_min * DEG * M_SQRT2,
                            .ds_max = cs->ds_max * DEG * M_SQRT2, .lam_min = -10 * DEG,
-                           .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 12, .corr_target = 4,
+                           .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 15, .corr_target = 6,
                            .ftol = cs->ftol, .xtol = cs->xtol, .max_angle = 0.3, .event_tol = cs->event_tol,
                            .nev = b.nev, .direction = 1 };
     cJSON *res = cJSON_AddObjectToObject(r->summary, "results");

@@ -17,6 +17,17 @@
 #include "run/units.h"
 #include "solve/solve.h"
 
+/* The floor shift of every Newton and corrector factorization, H + s I with
+ * s = TP_SHIFT_FLOOR ks: far below the physical eigenvalues near an
+ * instability's detection (1e-6 ks and more on the test meshes) and far
+ * above the lattice's near-zero roll mode of the sparse part (~1e-10 ks),
+ * whose random sign otherwise sends half the Cholesky factorizations to the
+ * six-times slower LDL^T path. The solves are then those of H + s I: Newton
+ * converges to the same equilibria (the residual is exact), and the inertia
+ * counts the eigenvalues below -s. Event location uses the exact
+ * eigenvalues (ARPACK), so the floor does not bias located events. */
+#define TP_SHIFT_FLOOR 1e-8
+
 typedef struct tp_run_flags {
     int force;    /* move an existing run directory aside */
     int profile;  /* per-phase detail in the report */

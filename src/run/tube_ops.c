@@ -3,9 +3,11 @@
  * Hessian (linalg.h) is the constrained coordinate (its gradient entries are
  * zeroed, so the corrector never moves it).
  *
- * Factorization: supernodal LL^T first (the fast path on stable states);
- * when H is not positive definite, simplicial LDL^T, which factors an
- * indefinite nonsingular H and gives its exact inertia. Eigenpairs: ARPACK
+ * Factorization: of H + s I with the floor shift s (run.h, TP_SHIFT_FLOOR);
+ * supernodal LL^T first (the fast path on stable states); when it is not
+ * positive definite, simplicial LDL^T, which factors an indefinite
+ * nonsingular matrix and gives its exact inertia (linalg falls back to it by
+ * itself when there are low-rank terms). Eigenpairs: ARPACK
  * shift-invert at sigma slightly below zero (-1e-7 times the diagonal scale
  * ks), so the eigenvalues nearest zero, negative ones included, converge
  * first; no deflation is needed because the translations are removed by the
@@ -54,10 +56,11 @@ static int op_factor(void *ctx, const double *x, double lam, int want_inertia, t
 {
     tube_ctx *t = ctx;
     tp_model_params_of(t->r->model)->theta = lam;
+    const double s = TP_SHIFT_FLOOR * t->r->u.ks;
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
-    if (!rc) rc = tp_hess_factor(t->r->H, 0.0, TP_FACTOR_LLT, fi);
-    if (!rc && !fi->posdef) {
-        rc = tp_hess_factor(t->r->H, 0.0, TP_FACTOR_LDLT, fi);
+    if (!rc) rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LLT, fi);
+    if (!rc && !fi->posdef && fi->neg < 0) { /* LL^T failed without the low-rank LDL^T fallback */
+        rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LDLT, fi);
         tp_count("tube.ldlt", 1);
     }
     if (!rc && fi->posdef) fi->neg = 0;
@@ -91,8 +94,8 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     tube_ctx *t = ctx;
     tp_run *r = t->r;
     tp_model_params_of(r->model)->theta = lam;
-    tp_solve_opts o = { .ftol = 1e3 * r->cs.ftol, .xtol = 1e3 * r->cs.xtol,
-                        .maxiter = (int)r->cs.relax_maxiter, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_opts o = { .ftol = 1e3 * r->cs.ftol, .xtol = 1e3 * r->cs.xtol, .maxiter = (int)r->cs.relax_maxiter,
+                        .indefinite = TP_INDEF_SHIFT, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 1 };
     tp_solve_stats st;
     double t0 = tp_wtime();
     int rc = tp_nlcg(r->model, tp_hess_fixed_vertex(r->H), x, &o, &st);

@@ -82,12 +82,12 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_time_add("newton.assemble", tp_wtime() - ta);
         tp_factor_info fi;
         double mu = 0;
-        if ((rc = tp_hess_factor(H, 0.0, TP_FACTOR_LLT, &fi)) != TP_OK) break;
+        if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT, &fi)) != TP_OK) break;
         st->nfactor++;
         if (!fi.posdef) {
             if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
             double scale = diag_scale(H, m);
-            mu = fmax(mu_last * 0.1, 1e-8 * scale);
+            mu = fmax(fmax(mu_last * 0.1, 1e-8 * scale), 10 * o->shift0);
             for (;;) {
                 if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT, &fi)) != TP_OK) break;
                 st->nfactor++;

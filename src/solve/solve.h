@@ -17,6 +17,7 @@ typedef struct tp_solve_opts {
     double ftol, xtol;
     int maxiter;
     int indefinite;      /* TP_INDEF_SHIFT: shifted Newton; TP_INDEF_STOP: report and stop */
+    double shift0;       /* floor shift of every factorization, H + shift0 I (run.h: TP_SHIFT_FLOOR) */
     int quiet;
 } tp_solve_opts;
 

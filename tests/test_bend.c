@@ -1,0 +1,176 @@
+/* test_bend.c - the bending scene end to end on small tubes (thick shells
+ * whose wrinkles a coarse mesh resolves, NOTES.md section 6):
+ *  - the torque M = (1/2) dE/dtheta of each row against the derivative of
+ *    the equilibrium energy along the branch (envelope theorem);
+ *  - a pressurized tube's wrinkling bifurcation found, located, classified
+ *    and switched, with kappa_w compared with Qiu's cubic and TFT.
+ * These runs take tens of seconds; under the sanitizer build (TP_ASAN set)
+ * only the first, shortest one runs.
+ */
+#include <cjson/cJSON.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "testutil.h"
+#include "analysis/theory.h"
+#include "io/case.h"
+#include "run/run.h"
+
+typedef struct table { int ncol, nrow; char **names; char **label; double *v; } table;
+
+static int col(const table *t, const char *name)
+{
+    for (int j = 0; j < t->ncol; j++) if (!strcmp(t->names[j], name)) return j;
+    fail_msg("no column %s", name);
+    return -1;
+}
+static double at(const table *t, int i, const char *name) { return t->v[(size_t)i * t->ncol + col(t, name)]; }
+
+/* Reads a CSV written by tp_csv (a leading label column, then numbers). */
+static table read_csv(const char *path)
+{
+    table t = { 0 };
+    FILE *f = fopen(path, "r");
+    if (!f) fail_msg("cannot open %s", path);
+    char line[1 << 16];
+    assert_non_null(fgets(line, sizeof line, f));
+    line[strcspn(line, "\n")] = 0;
+    t.names = calloc(256, sizeof(char *));
+    for (char *s = strtok(line, ","); s; s = strtok(NULL, ",")) t.names[t.ncol++] = strdup(s);
+    t.ncol--; /* the label column */
+    memmove(t.names, t.names + 1, sizeof(char *) * t.ncol);
+    t.v = malloc(sizeof(double) * t.ncol * 4096);
+    t.label = calloc(4096, sizeof(char *));
+    while (fgets(line, sizeof line, f) && t.nrow < 4096) {
+        char *s = strtok(line, ",");
+        t.label[t.nrow] = strdup(s);
+        for (int j = 0; j < t.ncol; j++) t.v[(size_t)t.nrow * t.ncol + j] = strtod(strtok(NULL, ","), NULL);
+        t.nrow++;
+    }
+    fclose(f);
+    return t;
+}
+
+static cJSON *read_json(const char *path)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) fail_msg("cannot open %s", path);
+    static char buf[1 << 22];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    buf[n] = 0;
+    fclose(f);
+    cJSON *j = cJSON_Parse(buf);
+    assert_non_null(j);
+    return j;
+}
+
+static void run_case(tp_case *c, const char *dir)
+{
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+    snprintf(c->outdir, sizeof c->outdir, "%s", dir);
+    snprintf(c->name, sizeof c->name, "test");
+    assert_int_equal(tp_case_validate(c), TP_OK);
+    tp_run_flags fl = { 0 };
+    tp_log_level = 0;
+    assert_int_equal(tp_run_case(c, &fl), 0);
+}
+
+static void small_tube(tp_case *c, double alpha, double p_hat, double edge, double L)
+{
+    tp_case_defaults(c);
+    c->scene = TP_SCENE_BEND;
+    c->alpha = alpha;
+    c->p_hat = p_hat;
+    c->pressure_on = p_hat > 0;
+    c->edge = edge;
+    c->L_over_R0 = L;
+    c->p_steps = 3;
+    c->write_states = 0;
+}
+
+/* M_hat = (1/2) dE/dtheta / R^2 in each row; the envelope theorem makes it
+ * the total derivative of E_total along the branch. The derivative of the
+ * parabola through three consecutive rows is exact for a quadratic E(theta)
+ * and errs by |E'''| h1 h2 / 6 otherwise; with steps of 0.3 deg at theta of a
+ * few degrees and E''' of order E'/theta^2 (the tube's response is nearly
+ * linear there), that is below 1e-3 of E'. */
+static void test_torque_envelope(void **s)
+{
+    tp_case c;
+    small_tube(&c, 0.02, 0.05, 0.25, 3);
+    c.eigen_on = 0;
+    c.switch_on = 0;
+    c.ds0 = c.ds_max = 0.3;
+    c.max_steps = 8;
+    run_case(&c, "build/test-runs/envelope");
+    table t = read_csv("build/test-runs/envelope/branch.csv");
+    cJSON *sum = read_json("build/test-runs/envelope/summary.json");
+    const double R = cJSON_GetObjectItem(cJSON_GetObjectItem(sum, "results"), "R_pressurized")->valuedouble;
+    assert_true(t.nrow >= 6);
+    for (int i = 2; i + 1 < t.nrow; i++) {
+        double t0 = at(&t, i - 1, "theta_deg") * M_PI / 180, t1 = at(&t, i, "theta_deg") * M_PI / 180,
+               t2 = at(&t, i + 1, "theta_deg") * M_PI / 180;
+        double e0 = at(&t, i - 1, "E_total"), e1 = at(&t, i, "E_total"), e2 = at(&t, i + 1, "E_total");
+        double h1 = t1 - t0, h2 = t2 - t1;
+        double d = -h2 / (h1 * (h1 + h2)) * e0 + (h2 - h1) / (h1 * h2) * e1 + h1 / (h2 * (h1 + h2)) * e2;
+        double M = 0.5 * d / (R * R);
+        assert_rel(at(&t, i, "M_hat"), M, 1e-3);
+    }
+    cJSON_Delete(sum);
+}
+
+/* A balloon-like thick shell (alpha = 0.01, p_hat = 0.1: p_hat/2 = 2.5 x
+ * 2 alpha) on a mesh with 6 edges per wavelength: the fundamental branch
+ * loses stability by wrinkling on the compressed side; the event is located
+ * to the requested tolerance with the crossing eigenvalue at zero, the
+ * switch finds a stable wrinkled state of lower energy, and kappa_w lies
+ * between TFT's onset and 1.5 times Qiu's (coarse short tubes overshoot
+ * theory: NOTES.md section 6 reports 0.12-0.13 against 0.065 for L = 4 R0
+ * and edge 0.15 R0). */
+static void test_wrinkling(void **s)
+{
+    if (getenv("TP_ASAN")) skip();
+    tp_case c;
+    small_tube(&c, 0.01, 0.1, 0.1, 4);
+    c.ds0 = 1;
+    c.ds_max = 1.5;
+    c.theta_max_deg = 25;
+    c.max_steps = 40;
+    c.nev = 4;
+    run_case(&c, "build/test-runs/wrinkling");
+    cJSON *ev = read_json("build/test-runs/wrinkling/events.json");
+    cJSON *sum = read_json("build/test-runs/wrinkling/summary.json");
+    assert_true(cJSON_GetArraySize(ev) >= 1);
+    cJSON *e = cJSON_GetArrayItem(ev, 0);
+    assert_string_equal(cJSON_GetObjectItem(e, "kind")->valuestring, "bifurcation");
+    assert_string_equal(cJSON_GetObjectItem(e, "classification")->valuestring, "wrinkling");
+    double lo = cJSON_GetObjectItem(e, "theta_bracket_deg_lo")->valuedouble;
+    double hi = cJSON_GetObjectItem(e, "theta_bracket_deg_hi")->valuedouble;
+    assert_true(fabs(hi - lo) <= 1e-6 * hi * 1.0001 + 1e-12);
+    cJSON *m = cJSON_GetObjectItem(e, "mode");
+    assert_true(fabs(cJSON_GetObjectItem(m, "phi_peak_deg")->valuedouble + 90) < 30); /* compressed side */
+    cJSON *sw = cJSON_GetObjectItem(e, "switch");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "found")));
+    cJSON *res = cJSON_GetObjectItem(sum, "results");
+    double p_hat = cJSON_GetObjectItem(res, "p_hat")->valuedouble;
+    double alpha = cJSON_GetObjectItem(cJSON_GetObjectItem(res, "theory"), "alpha")->valuedouble;
+    double K_w = cJSON_GetObjectItem(res, "K_hat_w_medial")->valuedouble, kq, Kq;
+    assert_int_equal(tp_theory_qiu_kappa_w(p_hat, alpha, &kq), TP_OK);
+    assert_int_equal(tp_theory_K_from_kappa(kq, &Kq), TP_OK);
+    assert_true(K_w > tp_theory_tft_K_w(p_hat));
+    assert_true(K_w < 1.5 * Kq);
+    cJSON_Delete(ev);
+    cJSON_Delete(sum);
+}
+
+int main(void)
+{
+    if (system("mkdir -p build/test-runs") != 0) return 1;
+    const struct CMUnitTest t[] = {
+        cmocka_unit_test(test_torque_envelope),
+        cmocka_unit_test(test_wrinkling),
+    };
+    return cmocka_run_group_tests(t, NULL, NULL);
+}
