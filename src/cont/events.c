@@ -37,7 +37,11 @@ static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *
     } else {
         rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, x, &lam, &iters, &res, &ok);
         if (rc) return rc;
-        if (!ok) return TP_OK;
+        if (!ok) {
+            tp_log(2, "  locate: corrector failed at s = %.6g (%d iterations, residual %.3e)\n", s, iters, res);
+            tp_count("cont.locate_corrector_failed", 1);
+            return TP_OK;
+        }
     }
     tp_count("cont.locate_iter", 1);
     tp_factor_info fi;
@@ -53,13 +57,18 @@ static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *
         if (k > 16) k = 16;
         int got = c->ops.eigs(c->ops.ctx, x, lam, k, c->warm, evals, evecs);
         if (got < 0) return -got;
-        if (got <= kidx) return TP_OK;
+        if (got <= kidx) {
+            tp_log(2, "  locate: %d of %d eigenvalues converged at lambda = %.10g\n", got, k, lam);
+            tp_count("cont.locate_eigs_failed", 1);
+            return TP_OK;
+        }
         out->f = evals[kidx];
         if (evecs) memcpy(c->warm, evecs + (size_t)kidx * c->n, sizeof(double) * c->n);
     } else {
         out->f = fi.neg > kidx ? -1.0 : 1.0;
     }
     out->ok = 1;
+    tp_log(2, "  locate: s = %.6g lambda = %.12g f = %.6e (inertia %d)\n", s, lam, out->f, out->neg);
     return TP_OK;
 }
 

@@ -212,6 +212,27 @@ static void add_counters(cJSON *o)
     }
 }
 
+/* The model's parameters at the end of the run, in internal units: with
+ * reference.vtu and state_final.vtu they let anyone recompute the energy of
+ * the final state (tools/energy_from_files.py). */
+static void add_model_params(tp_run *r)
+{
+    if (!r->model) return;
+    const tp_model_params *p = tp_model_params_of(r->model);
+    cJSON *in = cJSON_AddObjectToObject(r->summary, "internal");
+    cJSON_AddNumberToObject(in, "ks", p->ks);
+    cJSON_AddNumberToObject(in, "kb", p->kb);
+    cJSON_AddNumberToObject(in, "p", p->p);
+    cJSON_AddNumberToObject(in, "ktau", p->ktau);
+    cJSON_AddNumberToObject(in, "kcm", p->kcm);
+    cJSON_AddNumberToObject(in, "theta", p->theta);
+    cJSON_AddNumberToObject(in, "lid_factor", p->lid_factor);
+    cJSON_AddNumberToObject(in, "rim_stiff", p->rim_stiff);
+    cJSON *t = cJSON_AddArrayToObject(in, "terms");
+    for (int k = 0; k < TP_NTERMS; k++)
+        if (p->terms & TP_TERM_BIT(k)) cJSON_AddItemToArray(t, cJSON_CreateString(tp_term_names[k]));
+}
+
 int tp_run_case(const tp_case *c, const tp_run_flags *fl)
 {
     tp_run r;
@@ -250,6 +271,7 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
             rc = TP_ERR_INPUT;
         }
     }
+    add_model_params(&r);
     const double wall = tp_wtime() - r.t_start;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);

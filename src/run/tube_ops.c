@@ -16,6 +16,8 @@
  */
 #include "run/tube_ops.h"
 
+#include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 static void zero_fixed(tube_ctx *t, double *g)
@@ -111,10 +113,38 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     o.ftol = r->cs.ftol;
     o.xtol = r->cs.xtol;
     o.maxiter = 10 * r->cs.maxiter;
-    t0 = tp_wtime();
-    rc = tp_newton(r->model, r->H, x, &o, &st);
-    tp_time_add("relax.newton", tp_wtime() - t0);
-    tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted), rms force %.3e (%s)\n", st.iter, st.nshift,
-           st.frms, tp_reason_name(st.reason));
+    /* A minimiser can still converge to a saddle (approaching it along its
+     * stable manifold). Then step off along the lowest eigenvector, to the
+     * side of lower energy, and minimise again (at most 4 times). */
+    const int n = 3 * r->mesh->nv;
+    double *v = tp_malloc(sizeof(double) * n), *xt = tp_malloc(sizeof(double) * n);
+    if (!v || !xt) { free(v); free(xt); return TP_ERR_NOMEM; }
+    for (int round = 0; round < 5 && !rc; round++) {
+        t0 = tp_wtime();
+        rc = tp_newton(r->model, r->H, x, &o, &st);
+        tp_time_add("relax.newton", tp_wtime() - t0);
+        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted), rms force %.3e (%s)\n", st.iter, st.nshift,
+               st.frms, tp_reason_name(st.reason));
+        if (rc || st.reason != TP_CONVERGED || round == 4) break;
+        tp_factor_info fi;
+        tp_cont_ops ops = tp_tube_ops(t);
+        if ((rc = ops.factor(t, x, lam, 1, &fi)) != TP_OK) break;
+        if (fi.neg == 0) break;
+        double ev;
+        int got = op_eigs(t, x, lam, 1, NULL, &ev, v);
+        if (got < 1) { rc = got < 0 ? -got : TP_OK; break; }
+        tp_count("relax.saddle_escape", 1);
+        const double amp = r->cs.switch_amp * r->mesh->edge_mean * sqrt((double)r->mesh->nv);
+        double best = INFINITY, sgn = 1;
+        for (int sg = -1; sg <= 1; sg += 2) {
+            for (int i = 0; i < n; i++) xt[i] = x[i] + sg * amp * v[i];
+            double E = tp_model_energy(r->model, xt, NULL);
+            if (E < best) { best = E; sgn = sg; }
+        }
+        for (int i = 0; i < n; i++) x[i] += sgn * amp * v[i];
+        tp_log(1, "  relax: saddle (%d negative eigenvalues, lowest %.3e): stepping off along its mode\n", fi.neg, ev);
+    }
+    free(v);
+    free(xt);
     return rc;
 }

@@ -1,0 +1,160 @@
+/* test_solve.c - the equilibrium solvers and the pressure ramp:
+ *  - Newton and nonlinear CG, from the same start with the same stopping
+ *    criteria, reach the same equilibrium;
+ *  - the strains of a pressurized tube far from the lids against linear
+ *    elasticity, eps_thth = 5/6 p_hat and eps_zz = 1/6 p_hat;
+ *  - the pressure scene's files alone reproduce its energy
+ *    (tools/energy_from_files.py). */
+#include <string.h>
+
+#include "testutil.h"
+#include "analysis/geometry.h"
+#include "io/case.h"
+#include "run/run.h"
+#include "solve/solve.h"
+
+static tp_model *make_model(tp_mesh *m, double alpha, double p)
+{
+    const double ks = sqrt(3.0) / 2;
+    tp_model_params par = { .ks = ks, .kb = 2 / sqrt(3.0) * alpha * alpha, .p = p,
+                            .ktau = 14 * ks * m->edge_mean * m->edge_mean, .kcm = 0.5 * ks, .theta = 0,
+                            .lid_factor = 1, .gauge_rotation = 1, .terms = 31 };
+    return tp_model_create(m, &par);
+}
+
+static int top_vertex(const tp_mesh *m)
+{
+    for (int v = 0; v < m->nv; v++)
+        if (m->ring[v] == m->nring / 2 && fabs(m->x0[3 * v]) < 1e-12 && m->x0[3 * v + 1] > 0) return v;
+    return 0;
+}
+
+/* Both solvers stop at RMS force below ftol. Two such states differ by at
+ * most about f / lambda_min per vertex (the force over the softest
+ * stiffness): the test asserts the RMS distance below 10 ftol / lambda_min,
+ * with lambda_min the smallest eigenvalue from ARPACK. */
+static void test_newton_cg_same(void **s)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 2.5, .edge = 0.3 };
+    tp_mesh *m = tp_mesh_create(&mo);
+    assert_non_null(m);
+    tp_model *M = make_model(m, 0.05, 0.05);
+    const int fv = top_vertex(m), n = 3 * m->nv;
+    tp_hess *H = tp_hess_create(m, fv, 4);
+    double *xn = malloc(sizeof(double) * n), *xc = malloc(sizeof(double) * n);
+    memcpy(xn, m->x0, sizeof(double) * n);
+    memcpy(xc, m->x0, sizeof(double) * n);
+    const double ftol = 1e-9;
+    tp_solve_opts o = { .ftol = ftol, .xtol = 1e-9, .maxiter = 50, .indefinite = TP_INDEF_SHIFT };
+    tp_solve_stats sn, sc;
+    assert_int_equal(tp_newton(M, H, xn, &o, &sn), TP_OK);
+    assert_int_equal(sn.reason, TP_CONVERGED);
+    o.maxiter = 400000;
+    assert_int_equal(tp_nlcg(M, fv, xc, &o, &sc), TP_OK);
+    assert_int_equal(sc.reason, TP_CONVERGED);
+    assert_true(sc.frms < ftol && sn.frms < ftol);
+    double d = 0;
+    for (int i = 0; i < n; i++) d += (xn[i] - xc[i]) * (xn[i] - xc[i]);
+    d = sqrt(d / m->nv);
+    assert_int_equal(tp_model_hessian(M, xn, H), TP_OK);
+    double ev[1];
+    tp_eig_opts eo = { .k = 1, .sigma = -1e-6, .tol = 0, .maxiter = 1000 };
+    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
+    assert_true(ev[0] > 0);
+    assert_true(d < 10 * ftol / ev[0]);
+    assert_close(sn.energy, sc.energy, 1e-12 * fabs(sn.energy));
+    free(xn); free(xc);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
+/* Linear elasticity of a long closed membrane cylinder: N_thth = p R,
+ * N_zz = p R / 2 give eps_thth = p_hat (1 - nu/2), eps_zz = p_hat (1/2 - nu),
+ * 5/6 and 1/6 of p_hat for the lattice's nu = 1/3. It neglects bending,
+ * whose relative effect is alpha^2 / p_hat: alpha = 0.002 makes it 0.2%
+ * (with alpha = 0.02 it is 20%, and the hinges of the pre-bent lattice then
+ * hold the radius back by 11%). The springs' nonlinearity is O(p_hat) =
+ * 0.2%; the lids' influence is excluded by measuring over the central half
+ * of an L = 8 R0 tube. The lattice's Y and nu match the continuum to about
+ * 1% on this mesh (test_model's modulus checks): 2% on eps_thth; eps_zz is
+ * proportional to 1/2 - nu, which amplifies an error in nu sixfold: 3%. */
+static void test_pressurized_strains(void **s)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 8, .edge = 0.15 };
+    tp_mesh *m = tp_mesh_create(&mo);
+    const double p = 2e-3;
+    tp_model *M = make_model(m, 0.002, p);
+    const int n = 3 * m->nv;
+    tp_hess *H = tp_hess_create(m, top_vertex(m), 4);
+    double *x = malloc(sizeof(double) * n);
+    memcpy(x, m->x0, sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-12, .xtol = 1e-10, .maxiter = 50, .indefinite = TP_INDEF_SHIFT };
+    tp_solve_stats st;
+    assert_int_equal(tp_newton(M, H, x, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    tp_geom_central_out gc;
+    assert_int_equal(tp_geom_central(m, x, 0.5, &gc), TP_OK);
+    const double p_hat = p * gc.R;
+    assert_rel(gc.eps_thth, 5.0 / 6 * p_hat, 0.02);
+    assert_rel(gc.eps_zz, 1.0 / 6 * p_hat, 0.03);
+    free(x);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
+/* The pressure scene end to end: the energy recomputed by
+ * tools/energy_from_files.py from reference.vtu, state_final.vtu and
+ * summary.json equals the run's own final E_total (both sum the same terms
+ * in double precision; 1e-10 relative). */
+static void test_energy_from_files(void **s)
+{
+    tp_case c;
+    tp_case_defaults(&c);
+    c.L_over_R0 = 3;
+    c.edge = 0.3;
+    c.alpha = 0.03;
+    c.p_hat = 0.05;
+    c.p_steps = 2;
+    c.eigen_on = 0;
+    snprintf(c.outdir, sizeof c.outdir, "build/test-runs/pressure");
+    snprintf(c.name, sizeof c.name, "pressure");
+    assert_int_equal(system("rm -rf build/test-runs/pressure && mkdir -p build/test-runs"), 0);
+    assert_int_equal(tp_case_validate(&c), TP_OK);
+    tp_run_flags fl = { 0 };
+    tp_log_level = 0;
+    assert_int_equal(tp_run_case(&c, &fl), 0);
+    FILE *f = popen("/usr/bin/python3 tools/energy_from_files.py build/test-runs/pressure/reference.vtu "
+                    "build/test-runs/pressure/state_final.vtu build/test-runs/pressure/summary.json", "r");
+    assert_non_null(f);
+    char buf[4096];
+    size_t k = fread(buf, 1, sizeof buf - 1, f);
+    buf[k] = 0;
+    assert_int_equal(pclose(f), 0);
+    const char *t = strstr(buf, "\"total\"");
+    assert_non_null(t);
+    double Epy = strtod(strchr(t, ':') + 1, NULL);
+    FILE *csv = fopen("build/test-runs/pressure/pressure.csv", "r");
+    assert_non_null(csv);
+    char line[8192], last[8192] = "", head[8192];
+    assert_non_null(fgets(head, sizeof head, csv));
+    while (fgets(line, sizeof line, csv)) strcpy(last, line);
+    fclose(csv);
+    int col = 0, want = -1;
+    for (char *h = strtok(head, ",\n"); h; h = strtok(NULL, ",\n"), col++) if (!strcmp(h, "E_total")) want = col;
+    assert_true(want >= 0);
+    char *v = strtok(last, ",");
+    for (int j = 0; j < want; j++) v = strtok(NULL, ",");
+    assert_close(Epy, strtod(v, NULL), 1e-10 * fabs(Epy));
+}
+
+int main(void)
+{
+    const struct CMUnitTest t[] = {
+        cmocka_unit_test(test_newton_cg_same),
+        cmocka_unit_test(test_pressurized_strains),
+        cmocka_unit_test(test_energy_from_files),
+    };
+    return cmocka_run_group_tests(t, NULL, NULL);
+}
