@@ -21,7 +21,7 @@ CLI_OBJ  := $(CLI_SRC:%.c=$(BUILD)/%.o)
 TESTS    := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 DEPS_OK  := $(BUILD)/.deps-ok
 
-.PHONY: all test unit-test asan-test bench install clean deps quickstart
+.PHONY: all test unit-test asan-test bench fuzz install clean deps quickstart
 all: $(BUILD)/tubepath
 
 # Every package the build uses comes from tools/install-deps.sh; it runs once,
@@ -31,7 +31,7 @@ $(DEPS_OK):
 	@if [ -f /usr/include/suitesparse/cholmod.h ] && [ -f /usr/include/arpack/arpack.h ] \
 	   && [ -f /usr/include/lapacke.h ] && [ -f /usr/include/fftw3.h ] && [ -f /usr/include/ini.h ] \
 	   && [ -f /usr/include/cjson/cJSON.h ] && [ -f /usr/include/cmocka.h ] \
-	   && /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then :; \
+	   && command -v clang >/dev/null && /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then :; \
 	 else echo "tubepath: installing missing dependencies (tools/install-deps.sh)"; tools/install-deps.sh; fi
 	@touch $@
 deps: $(DEPS_OK)
@@ -46,7 +46,7 @@ $(BUILD)/libtubepath.a: $(LIB_OBJ)
 $(BUILD)/tubepath: $(CLI_OBJ) $(BUILD)/libtubepath.a
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BUILD)/tests/%: tests/%.c tests/testutil.h $(BUILD)/libtubepath.a $(HDRS)
+$(BUILD)/tests/%: tests/%.c tests/testutil.h $(wildcard fuzz/*.h) $(BUILD)/libtubepath.a $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests $< -o $@ $(BUILD)/libtubepath.a $(LDFLAGS) $(LDLIBS) -lcmocka
 
@@ -70,6 +70,11 @@ $(BUILD)/bench: bench/bench.c $(BUILD)/libtubepath.a $(HDRS)
 
 bench: $(BUILD)/tubepath $(BUILD)/bench
 	TP_BIN=$(BUILD)/tubepath TP_BENCH=$(BUILD)/bench bench/run
+
+# Fuzzing of every reader (libFuzzer, clang); FUZZ_SECONDS per target.
+FUZZ_SECONDS ?= 60
+fuzz: $(DEPS_OK)
+	fuzz/run.sh $(FUZZ_SECONDS)
 
 install: $(BUILD)/tubepath
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/share/tubepath

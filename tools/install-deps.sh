@@ -4,7 +4,8 @@
 # already there). Needs root (or sudo) and Debian's package archive.
 set -eu
 PKGS="build-essential pkg-config libsuitesparse-dev libarpack2-dev liblapacke-dev
-libopenblas-dev libfftw3-dev libinih-dev libcjson-dev libcmocka-dev python3-matplotlib"
+libopenblas-dev libfftw3-dev libinih-dev libcjson-dev libcmocka-dev python3-matplotlib
+clang libclang-rt-14-dev"
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 export DEBIAN_FRONTEND=noninteractive

@@ -555,9 +555,11 @@ int tp_case_validate(const tp_case *c)
         double area = 2 * pi * c->L_over_R0 + 2 * pi;
         double e = sqrt(2 * area / (s3 * (double)c->nvert));
         if (!(e < 1)) {
+            /* The bound printed with %.15g, not cast to long: L_over_R0 has no
+             * upper limit, and converting a double beyond LONG_MAX is undefined. */
             tp_error_set(TP_ERR_INPUT, "%s: mesh.nvert = %ld with geometry.L_over_R0 = %g implies "
-                         "an edge of about %.3g R0: allowed edge < 1 R0, i.e. mesh.nvert >= %ld",
-                         where, c->nvert, c->L_over_R0, e, (long)floor(2 * area / s3) + 1);
+                         "an edge of about %.3g R0: allowed edge < 1 R0, i.e. mesh.nvert >= %.15g",
+                         where, c->nvert, c->L_over_R0, e, floor(2 * area / s3) + 1);
             return TP_ERR_INPUT;
         }
     }

@@ -18,7 +18,9 @@
  * tp_write_atomic. The reader names the file and the array for every
  * problem: missing section, wrong type or component count, too few or too
  * many numbers, a malformed or non-finite number (with its line), out-of-range
- * indices, a point count other than the one expected, inconsistent lid flags.
+ * indices, a point count other than the one expected, inconsistent lid flags,
+ * a ring index not below nring, point or cell counts larger than the file could hold (refused before any
+ * allocation is sized by them).
  */
 #include "io/output.h"
 
@@ -410,6 +412,14 @@ static int piece(const vtu_in *F, const char **pb, const char **pe, int *nv, int
         tp_error_set(TP_ERR_INPUT, "%s: Piece: missing or bad NumberOfPoints/NumberOfCells", F->path);
         return TP_ERR_INPUT;
     }
+    /* A point is 3 numbers and a cell 3 indices, at least 5 bytes ("0 0 0")
+     * each: a count the file cannot hold is refused before it sizes any
+     * allocation (a corrupt header must not cost gigabytes). */
+    if ((size_t)a > F->n / 5 || (size_t)c > F->n / 5) {
+        tp_error_set(TP_ERR_INPUT, "%s: Piece: %ld points and %ld cells cannot fit in a file of %zu "
+                     "bytes (truncated file?)", F->path, a, c, F->n);
+        return TP_ERR_INPUT;
+    }
     *nv = (int)a;
     *nt = (int)c;
     return TP_OK;
@@ -475,6 +485,13 @@ static int read_field_data(const vtu_in *F, tp_mesh *m)
     const char *in[3] = { "nring", "nper", "align" };
     int *iv[3] = { &m->nring, &m->nper, &m->align };
     for (int k = 0; !rc && k < 3; k++) rc = read_ints(F, "FieldData", b, e, in[k], 1, 0, INT_MAX, iv[k]);
+    /* ring[] indexes the hoops: users size per-hoop arrays by nring. */
+    for (int v = 0; !rc && v < m->nv; v++)
+        if (m->ring[v] >= m->nring) {
+            tp_error_set(TP_ERR_INPUT, "%s: point %d has ring %d but FieldData nring is %d", F->path,
+                         v, m->ring[v], m->nring);
+            rc = TP_ERR_INPUT;
+        }
     return rc;
 }
 

@@ -27,7 +27,8 @@
  * Failure modes (TP_ERR_INPUT, with the first offending item named): index
  * out of range, repeated vertex in a triangle, non-finite coordinate, unused
  * vertex, boundary edge, non-manifold edge or vertex, inconsistent or inward
- * orientation, zero-length edge, a vertex or hinge shared by the two lids.
+ * orientation, zero-length edge, coordinates so large that a length or the
+ * volume overflows, a vertex or hinge shared by the two lids.
  * TP_ERR_NOMEM on allocation failure. On error the mesh keeps whatever
  * arrays it had, so tp_mesh_free still works. tp_mesh_volume records
  * TP_ERR_NUMERIC (and returns the NaN) when positions are not finite, and
@@ -329,12 +330,22 @@ static int topology(tp_mesh *m, int *order, int *tmp, int *key, int *cnt)
             return TP_ERR_INPUT;
         }
         sum += m->l0[e];
+        /* finite coordinates can still overflow in the difference or the squares */
+        if (!isfinite(sum)) {
+            tp_error_set(TP_ERR_INPUT, "mesh topology: edge lengths overflow at edge (%d, %d) (coordinates too large)",
+                         m->edge[2 * e], m->edge[2 * e + 1]);
+            return TP_ERR_INPUT;
+        }
     }
     m->edge_mean = sum / m->ne;
 
     double V = tp_mesh_volume(m, m->x0);
     if (!(V > 0)) {
         tp_error_set(TP_ERR_INPUT, "mesh topology: enclosed volume %g is not positive (triangles oriented inward?)", V);
+        return TP_ERR_INPUT;
+    }
+    if (!isfinite(V)) {
+        tp_error_set(TP_ERR_INPUT, "mesh topology: enclosed volume overflows (coordinates too large)");
         return TP_ERR_INPUT;
     }
     dims_derive(m);
