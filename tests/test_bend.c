@@ -121,24 +121,22 @@ static void test_torque_envelope(void **s)
     cJSON_Delete(sum);
 }
 
-/* A balloon-like thick shell (alpha = 0.01, p_hat = 0.1: p_hat/2 = 2.5 x
- * 2 alpha) on a mesh with 6 edges per wavelength: the fundamental branch
- * loses stability by wrinkling on the compressed side; the event is located
- * to the requested tolerance with the crossing eigenvalue at zero, the
- * switch finds a stable wrinkled state of lower energy, and kappa_w lies
- * between TFT's onset and 1.5 times Qiu's (coarse short tubes overshoot
- * theory: NOTES.md section 6 reports 0.12-0.13 against 0.065 for L = 4 R0
- * and edge 0.15 R0). */
+/* The quick-start scene (cases/quickstart.ini: alpha = 0.005, p_hat = 0.08,
+ * p_hat/2 = 4 x 2 alpha, L = 6 R0, 6.3 edges per wavelength): the
+ * fundamental branch loses stability by wrinkling on the compressed side;
+ * the event is located to the requested tolerance, the switch finds a stable
+ * wrinkled state of lower energy, and kappa_w lies between TFT's onset and
+ * 1.5 times Qiu's (coarse short tubes overshoot theory: NOTES.md section 6
+ * reports 0.12-0.13 against 0.065 for L = 4 R0 and edge 0.15 R0; this scene
+ * gives about 1.2 times Qiu's value). */
 static void test_wrinkling(void **s)
 {
     if (getenv("TP_ASAN")) skip();
     tp_case c;
-    small_tube(&c, 0.01, 0.1, 0.1, 4);
-    c.ds0 = 1;
-    c.ds_max = 1.5;
-    c.theta_max_deg = 25;
-    c.max_steps = 40;
-    c.nev = 4;
+    tp_case_defaults(&c);
+    assert_int_equal(tp_case_read(&c, "cases/quickstart.ini"), TP_OK);
+    c.write_states = 0;
+    c.theta_max_deg = 12.5;
     run_case(&c, "build/test-runs/wrinkling");
     cJSON *ev = read_json("build/test-runs/wrinkling/events.json");
     cJSON *sum = read_json("build/test-runs/wrinkling/summary.json");

@@ -55,20 +55,36 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
 /* Corrector from the predictor (xp, lp) = (x0 + s tx0, l0 + s tl0) on the
  * hyperplane orthogonal to (tx0, tl0). On success x, *lam hold the
  * corrected point, *iters the iterations; returns TP_OK and sets *ok. */
-int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s,
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int fresh,
                 double *x, double *lam, int *iters, double *res, int *ok)
 {
     const int n = c->n;
     const double w = c->w;
-    double *xp = c->xp, *g = c->g, *a = c->a, *b = c->b;
+    double *xp = c->xp, *g = c->g, *a = c->a, *b = c->b, *xk = c->xk;
     for (int i = 0; i < n; i++) xp[i] = x[i] = x0[i] + s * tx0[i];
     const double lp = l0 + s * tl0;
-    double l = lp, res0 = -1, rprev = INFINITY, step = INFINITY;
+    double l = lp, lk = lp, res0 = -1, rprev = INFINITY, step = INFINITY;
+    int stale = !fresh, undone = 0;
     *ok = 0;
+    *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
         int rc = c->ops.gradient(c->ops.ctx, x, l, g);
         if (rc) return rc;
         double r = tpc_rms(c, g);
+        *lam = l; /* the iterate's lambda, also when the corrector gives up */
+        /* A chord step that raised the residual: undo it and refactor at the
+         * iterate it started from (near a singular point a stale
+         * factorization sends the step far along the critical mode). */
+        if (stale && !undone && it > 0 && !(r < rprev)) {
+            memcpy(x, xk, sizeof(double) * n);
+            l = lk;
+            *lam = l;
+            if ((rc = c->ops.gradient(c->ops.ctx, x, l, g)) != TP_OK) return rc;
+            r = rprev;
+            rprev = INFINITY;
+            undone = 1;
+            tp_count("cont.chord_undone", 1);
+        }
         *res = r;
         *iters = it;
         if (!isfinite(r)) return TP_OK;
@@ -86,10 +102,16 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
          * otherwise. The residual is always the exact one, so the corrector
          * converges to the same point, only with fewer factorizations. */
         tp_factor_info fi = { 0 };
-        if (it > 0 && r > 0.25 * r_before) {
+        if ((it == 0 && fresh) || undone == 1 || (it > 0 && r > 0.25 * r_before)) {
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
             tp_count("cont.corrector_factor", 1);
+            stale = 0;
+            if (undone == 1) undone = 2;
+        } else if (it > 0) {
+            stale = 1;
         }
+        memcpy(xk, x, sizeof(double) * n);
+        lk = l;
         if ((rc = c->ops.dgrad_dlam(c->ops.ctx, x, l, c->dg)) != TP_OK) return rc;
         if ((rc = c->ops.solve(c->ops.ctx, g, a)) != TP_OK) return rc;
         if ((rc = c->ops.solve(c->ops.ctx, c->dg, b)) != TP_OK) return rc;
@@ -122,7 +144,7 @@ tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const dou
     c->n = ops->n;
     const size_t sz = sizeof(double) * (size_t)ops->n;
     double **bufs[] = { &c->x, &c->tx, &c->x_prev, &c->tx_prev, &c->xn, &c->txn, &c->g, &c->dg, &c->a,
-                        &c->b, &c->xp, &c->warm };
+                        &c->b, &c->xp, &c->xk, &c->warm };
     for (size_t k = 0; k < sizeof bufs / sizeof bufs[0]; k++)
         if (!(*bufs[k] = tp_malloc(sz))) { tp_cont_free(&c); return NULL; }
     memcpy(c->x, x0, sz);
@@ -137,7 +159,7 @@ void tp_cont_free(tp_cont **cp)
     tp_cont *c = *cp;
     if (!c) return;
     free(c->x); free(c->tx); free(c->x_prev); free(c->tx_prev); free(c->xn); free(c->txn);
-    free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->warm);
+    free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->xk); free(c->warm);
     free(c);
     *cp = NULL;
 }
@@ -205,7 +227,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         }
         double ln, res;
         int iters, ok;
-        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, c->xn, &ln, &iters, &res, &ok);
+        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, 0, c->xn, &ln, &iters, &res, &ok);
         if (rc) return rc;
         tp_cont_point np;
         double tln = 0;

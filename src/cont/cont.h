@@ -19,19 +19,22 @@
  *
  * Step control: the next ds grows by 1.5 after an easy step (at most
  * corr_target - 2 corrector iterations), shrinks by 0.7 after a hard one
- * (more than corr_target + 2), is cut in half when the tangent turns by more than max_angle, when the
- * corrector fails (no convergence in corr_maxit iterations, growing
- * residual, non-finite values), and limited to [ds_min, ds_max]; a step
- * below ds_min stops the branch with TP_STEP_TOO_SMALL.
+ * (more than corr_target + 2), and is cut in half when the tangent turns by
+ * more than max_angle, when several eigenvalues cross zero in one step (down
+ * to ds0/4), or when the corrector fails (no convergence in corr_maxit
+ * iterations, growing residual, non-finite values); it stays within
+ * [ds_min, ds_max], and a step below ds_min stops the branch with
+ * TP_STEP_TOO_SMALL. The corrector is a chord method: it reuses the last
+ * factorization while the residual falls fourfold per iteration.
  *
  * Events between two accepted points: a change in the number of negative
  * eigenvalues of H (inertia from the factorization) with tl of one sign is a
  * bifurcation; a sign change of tl is a fold (limit point) in lambda, which
  * also changes the inertia by one. Both are located by the Illinois variant
- * of regula falsi on a test function along the arclength (the smallest
- * eigenvalue for a bifurcation, tl for a fold), each evaluation being a
- * corrector solve from the earlier point, until lambda is known to event_tol
- * relative.
+ * of regula falsi on a test function along the arclength (for a
+ * bifurcation the eigenvalue whose mode overlaps most the crossing mode at
+ * the far end; tl for a fold), each evaluation being a corrector solve from
+ * the earlier point, until lambda is known to event_tol relative.
  */
 #ifndef TP_CONT_H
 #define TP_CONT_H

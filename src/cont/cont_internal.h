@@ -16,7 +16,7 @@ struct tp_cont {
     tp_cont_point cur, prev;
     int have_tangent;
     double *xn, *txn;              /* trial point */
-    double *g, *dg, *a, *b, *xp;   /* work */
+    double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *warm;                  /* last critical mode (eigen warm start) */
 };
 
@@ -24,7 +24,9 @@ double tpc_dot(const double *a, const double *b, int n);
 double tpc_rms(const tp_cont *c, const double *v);
 int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
                 double *tl);
-int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s,
+/* fresh: factor at the predictor first (the last factorization is from
+ * elsewhere); otherwise start with the one in place (chord). */
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int fresh,
                 double *x, double *lam, int *iters, double *res, int *ok);
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt);
 

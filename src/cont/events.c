@@ -23,20 +23,34 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct { double f, lam; int neg; int ok; } sample;
+typedef struct { double f, lam; int neg; int ok; int j; } sample;
 
-static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *evals, double *evecs,
-                   sample *out)
+/* vref (may be NULL): the crossing mode at the far end of the bracket; the
+ * test function is then the eigenvalue whose eigenvector overlaps it most,
+ * which follows the crossing eigenvalue through the bracket even where
+ * another, flat eigenvalue lies below it (min over eigenvalues would stall
+ * the secant on the flat one). */
+static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s, double *x, double *evals,
+                   double *evecs, sample *out)
 {
     double lam, res;
     int iters, ok, rc;
     out->ok = 0;
+    out->j = kidx;
     if (s <= 0) {
         memcpy(x, c->x_prev, sizeof(double) * c->n);
         lam = c->lam_prev;
     } else {
-        rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, x, &lam, &iters, &res, &ok);
+        rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, 1, x, &lam, &iters, &res, &ok);
         if (rc) return rc;
+        /* Next to a bifurcation point the bordered Jacobian itself is
+         * singular (both branches pass through it) and the corrector
+         * converges only linearly: a point whose residual stalled within
+         * 100 ftol is accurate enough to evaluate the test function. */
+        if (!ok && res < 100 * c->o.ftol) {
+            ok = 1;
+            tp_count("cont.locate_loose", 1);
+        }
         if (!ok) {
             tp_log(2, "  locate: corrector failed at s = %.6g (%d iterations, residual %.3e)\n", s, iters, res);
             tp_count("cont.locate_corrector_failed", 1);
@@ -53,7 +67,9 @@ static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *
         if ((rc = tpc_tangent(c, x, lam, c->tx_prev, c->tl_prev, tx, &tl)) != TP_OK) return rc;
         out->f = tl;
     } else if (c->ops.eigs) {
-        int k = kidx + 1 > c->o.nev ? kidx + 1 : c->o.nev;
+        /* A few more eigenpairs than a point's nev: the crossing mode can
+         * come down from above the nev lowest (a steeply falling pair). */
+        int k = (kidx + 1 > c->o.nev ? kidx + 1 : c->o.nev) + 4;
         if (k > 16) k = 16;
         int got = c->ops.eigs(c->ops.ctx, x, lam, k, c->warm, evals, evecs);
         if (got < 0) return -got;
@@ -62,8 +78,21 @@ static int test_fn(tp_cont *c, int kind, int kidx, double s, double *x, double *
             tp_count("cont.locate_eigs_failed", 1);
             return TP_OK;
         }
-        out->f = evals[kidx];
-        if (evecs) memcpy(c->warm, evecs + (size_t)kidx * c->n, sizeof(double) * c->n);
+        int j0 = kidx;
+        double fval = evals[kidx];
+        if (vref && evecs) {
+            double best = -1;
+            for (int j = 0; j < got; j++) {
+                double o = fabs(tpc_dot(evecs + (size_t)j * c->n, vref, c->n));
+                if (o > best) { best = o; j0 = j; }
+            }
+            /* No computed mode resembles it: the crossing eigenvalue lies
+             * above all those computed, and the largest is a lower bound. */
+            fval = best >= 0.5 ? evals[j0] : evals[got - 1];
+        }
+        out->f = fval;
+        out->j = j0;
+        if (evecs) memcpy(c->warm, evecs + (size_t)j0 * c->n, sizeof(double) * c->n);
     } else {
         out->f = fi.neg > kidx ? -1.0 : 1.0;
     }
@@ -99,8 +128,13 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
     int rc;
     sample lo, hi, mid;
     double slo = 0, shi = c->ds_taken;
-    if ((rc = test_fn(c, kind, kidx, slo, x, evals, evecs, &lo)) != TP_OK) goto out;
-    if ((rc = test_fn(c, kind, kidx, shi, x, evals, evecs, &hi)) != TP_OK) goto out;
+    double *vref = NULL;
+    if ((rc = test_fn(c, kind, kidx, NULL, shi, x, evals, evecs, &hi)) != TP_OK) goto out;
+    if (kind == TP_EVENT_BIFURCATION && c->ops.eigs && hi.ok) {
+        if (!(vref = tp_malloc(sizeof(double) * n))) { rc = TP_ERR_NOMEM; goto out; }
+        memcpy(vref, evecs + (size_t)hi.j * n, sizeof(double) * n);
+    }
+    if ((rc = test_fn(c, kind, kidx, vref, slo, x, evals, evecs, &lo)) != TP_OK) goto out;
     double best = INFINITY;
     const int continuous = kind == TP_EVENT_FOLD || c->ops.eigs != NULL; /* else f is a sign */
     int side = 0, it;
@@ -112,7 +146,15 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
         else
             s = 0.5 * (slo + shi);
         if (!(s > slo && s < shi)) s = 0.5 * (slo + shi);
-        if ((rc = test_fn(c, kind, kidx, s, x, evals, evecs, &mid)) != TP_OK) goto out;
+        if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
+        /* A failed evaluation (most often a sample next to the singular
+         * point of the floor-shifted Hessian, see run.h): try a point a
+         * little aside, towards the middle of the bracket, up to 6 times. */
+        for (int retry = 0; !mid.ok && retry < 6; retry++) {
+            s = 0.5 * (s + 0.5 * (slo + shi)) + (retry % 2 ? 1e-3 : -1e-3) * (shi - slo);
+            tp_count("cont.locate_retry", 1);
+            if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
+        }
         if (!mid.ok) break;
         if (fabs(mid.f) < best || !ev->x) {
             best = fabs(mid.f);
@@ -123,7 +165,7 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
                 int k = kidx + 1 > c->o.nev ? kidx + 1 : c->o.nev;
                 ev->nevals = k > 16 ? 16 : k;
                 memcpy(ev->evals, evals, sizeof(double) * ev->nevals);
-                memcpy(best_vec, evecs + (size_t)kidx * n, sizeof(double) * n);
+                memcpy(best_vec, evecs + (size_t)mid.j * n, sizeof(double) * n);
             }
             ev->x = xb; /* marks "have a point" */
         }
@@ -173,6 +215,6 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
     rc = TP_OK;
 out:
     if (rc) { ev->x = NULL; free(xb); }
-    free(x); free(evals); free(evecs); free(best_vec);
+    free(x); free(evals); free(evecs); free(best_vec); free(vref);
     return rc;
 }

@@ -100,6 +100,9 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
                 }
             }
             if (rc) break;
+            if (st->nshift == 0 && !o->quiet)
+                tp_log(1, "  newton: the Hessian is not positive definite at iteration %d (energy %.12g); "
+                          "shifted Newton with mu = %.3g\n", it + 1, E, mu);
             st->nshift++;
             tp_count("newton.shifted", 1);
             if (mu > st->shift_max) st->shift_max = mu;
