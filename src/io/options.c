@@ -126,7 +126,7 @@ static const tp_option table[] = {
      .help = "RMS perturbation along the critical mode, in mean edge lengths"},
     {"analysis", "switch_dtheta_deg", TP_OPT_DOUBLE, "0.5", "deg", GT(0), LE(10), F(switch_dtheta_deg),
      .help = "lid angle past the event at which the perturbed state is relaxed"},
-    {"analysis", "relax_maxiter", TP_OPT_LONG, "1000", "1", GE(1), LE(1e8), F(relax_maxiter),
+    {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     /* [output] */
     {"output", "dir", TP_OPT_STRING, "", "-", F(outdir),
