@@ -51,7 +51,7 @@ $(BUILD)/tests/%: tests/%.c tests/testutil.h $(wildcard fuzz/*.h) $(BUILD)/libtu
 	$(CC) $(CFLAGS) -Itests $< -o $@ $(BUILD)/libtubepath.a $(LDFLAGS) $(LDLIBS) -lcmocka
 
 unit-test: $(TESTS) $(BUILD)/tubepath
-	@set -e; for t in $(TESTS); do echo "== $$t"; OMP_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 TP_BIN=$(BUILD)/tubepath $$t; done
+	@set -e; for t in $(TESTS); do echo "== $$t"; OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive OPENBLAS_NUM_THREADS=1 TP_BIN=$(BUILD)/tubepath $$t; done
 	@if [ -z "$$TP_ASAN" ] && [ -x tests/test_tools.sh ]; then echo "== tests/test_tools.sh"; TP_BIN=$(BUILD)/tubepath tests/test_tools.sh; fi
 
 # The same tests, rebuilt with AddressSanitizer and UBSan in a separate tree.

@@ -38,7 +38,9 @@ static table read_csv(const char *path)
     t.names = calloc(256, sizeof(char *));
     for (char *s = strtok(line, ","); s; s = strtok(NULL, ",")) t.names[t.ncol++] = strdup(s);
     t.ncol--; /* the label column */
+    free(t.names[0]);
     memmove(t.names, t.names + 1, sizeof(char *) * t.ncol);
+    t.names[t.ncol] = NULL;
     t.v = malloc(sizeof(double) * t.ncol * 4096);
     t.label = calloc(4096, sizeof(char *));
     while (fgets(line, sizeof line, f) && t.nrow < 4096) {
@@ -49,6 +51,15 @@ static table read_csv(const char *path)
     }
     fclose(f);
     return t;
+}
+
+static void free_table(table *t)
+{
+    for (int j = 0; j < t->ncol; j++) free(t->names[j]);
+    for (int i = 0; i < t->nrow; i++) free(t->label[i]);
+    free(t->names);
+    free(t->label);
+    free(t->v);
 }
 
 static cJSON *read_json(const char *path)
@@ -118,6 +129,7 @@ static void test_torque_envelope(void **s)
         double M = 0.5 * d / (R * R);
         assert_rel(at(&t, i, "M_hat"), M, 1e-3);
     }
+    free_table(&t);
     cJSON_Delete(sum);
 }
 

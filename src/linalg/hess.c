@@ -794,6 +794,8 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     H->usable = 0;
     H->mode = -1;
     int rc = TP_OK;
+    const int no_fallback = mode == TP_FACTOR_LLT_ONLY;
+    if (no_fallback) mode = TP_FACTOR_LLT;
     if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
@@ -806,7 +808,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     fact_result res = { 0 };
     if (!rc) rc = factor_A(H, mode, &res);
     int used = mode;
-    if (!rc && mode == TP_FACTOR_LLT && !res.posdef && H->rank > 0) {
+    if (!rc && mode == TP_FACTOR_LLT && !res.posdef && H->rank > 0 && !no_fallback) {
         /* A is indefinite, yet A + U C U^T may not be: only the inertia of
          * A can tell (Haynsworth), and LL^T gives none. */
         tp_count("hess.ldlt_fallback", 1);

@@ -23,7 +23,11 @@
 typedef struct tp_hess tp_hess;
 
 enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky: fast, tells posdef only */
-       TP_FACTOR_LDLT = 1 }; /* simplicial LDL^T: gives the inertia */
+       TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia */
+       TP_FACTOR_LLT_ONLY = 2 }; /* LLT without the LDL^T fallback when the sparse part
+                                    is not posdef (then posdef = 0, neg = -1): for
+                                    callers that only need a definite matrix, such as
+                                    shifted Newton's trials */
 
 typedef struct tp_factor_info {
     int posdef;     /* 1 if H + shift I (restricted) is positive definite */

@@ -9,7 +9,9 @@
  * force instead.
  *
  * Indefinite Hessians: a stable equilibrium has H positive definite on the
- * free coordinates, but the iterates on the way there need not. With
+ * free coordinates, but the iterates on the way there need not. The
+ * factorizations are Cholesky only (TP_FACTOR_LLT_ONLY): Newton needs a
+ * definite matrix, never the inertia, so the slow LDL^T fallback is skipped. With
  * TP_INDEF_SHIFT the solver factors H + mu I, raising mu tenfold from a
  * small multiple of the diagonal scale until the factorization succeeds:
  * the step is then a descent direction (Levenberg-Marquardt style). Later
@@ -82,14 +84,14 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_time_add("newton.assemble", tp_wtime() - ta);
         tp_factor_info fi;
         double mu = 0;
-        if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT, &fi)) != TP_OK) break;
+        if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
         st->nfactor++;
         if (!fi.posdef) {
             if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
             double scale = diag_scale(H, m);
             mu = fmax(fmax(mu_last * 0.1, 1e-8 * scale), 10 * o->shift0);
             for (;;) {
-                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT, &fi)) != TP_OK) break;
+                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
                 st->nfactor++;
                 if (fi.posdef) break;
                 mu *= 10;
