@@ -149,12 +149,58 @@ static void test_energy_from_files(void **s)
     assert_close(Epy, strtod(v, NULL), 1e-10 * fabs(Epy));
 }
 
+/* The pressure ramp by arclength continuation in p (the code that follows
+ * theta when bending) and by Newton at equal steps end at the same
+ * equilibrium: both converge to rms force 1e-9 at the same p, and the
+ * straight tube's equilibrium is unique and well conditioned there
+ * (test_newton_cg_same bounds the distance by ftol / lambda_min): the radii
+ * agree to 1e-9 relative. */
+static double ramp_R(int method, const char *dir)
+{
+    tp_case c;
+    tp_case_defaults(&c);
+    c.L_over_R0 = 3;
+    c.edge = 0.3;
+    c.alpha = 0.03;
+    c.p_hat = 0.05;
+    c.p_steps = 3;
+    c.p_method = method;
+    c.eigen_on = 0;
+    c.write_states = 0;
+    snprintf(c.outdir, sizeof c.outdir, "%s", dir);
+    snprintf(c.name, sizeof c.name, "ramp");
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "rm -rf %s && mkdir -p build/test-runs", dir);
+    assert_int_equal(system(cmd), 0);
+    assert_int_equal(tp_case_validate(&c), TP_OK);
+    tp_run_flags fl = { 0 };
+    tp_log_level = 0;
+    assert_int_equal(tp_run_case(&c, &fl), 0);
+    snprintf(cmd, sizeof cmd, "/usr/bin/python3 -c \"import json; print(repr(json.load(open('%s/summary.json'))"
+             "['pressure_ramp']['R']))\"", dir);
+    FILE *f = popen(cmd, "r");
+    assert_non_null(f);
+    double R = 0;
+    assert_int_equal(fscanf(f, "%lf", &R), 1);
+    assert_int_equal(pclose(f), 0);
+    return R;
+}
+
+static void test_ramp_arclength(void **s)
+{
+    double Rs = ramp_R(TP_PMETHOD_STEPS, "build/test-runs/ramp-steps");
+    double Ra = ramp_R(TP_PMETHOD_ARCLENGTH, "build/test-runs/ramp-arclength");
+    assert_true(Rs > 1.01);
+    assert_rel(Ra, Rs, 1e-9);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_newton_cg_same),
         cmocka_unit_test(test_pressurized_strains),
         cmocka_unit_test(test_energy_from_files),
+        cmocka_unit_test(test_ramp_arclength),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -16,6 +16,7 @@
 
 enum { TP_SCENE_PRESSURIZE = 0, TP_SCENE_BEND = 1 };
 enum { TP_SOLVER_NEWTON = 0, TP_SOLVER_CG = 1 };
+enum { TP_PMETHOD_STEPS = 0, TP_PMETHOD_ARCLENGTH = 1 };
 enum { TP_INDEF_SHIFT = 0, TP_INDEF_STOP = 1 };
 enum { TP_HANDS_DURING_RAMP = 0,   /* pressurize with the hands on at theta = 0 */
        TP_HANDS_AFTER_RAMP = 1 };  /* reference protocol: hands off while pressurizing */
@@ -40,6 +41,7 @@ typedef struct tp_case {
     double p_atm;            /* target pressure (physical) */
     double p_hat;            /* target p R0 / (E t); > 0 overrides p_atm */
     int p_steps;             /* ramp steps */
+    int p_method;            /* TP_PMETHOD_*: Newton at equal steps, or arclength continuation in p */
     /* [hands] */
     int hands_on;
     double K_tau;

@@ -32,6 +32,8 @@ static const tp_opt_choice align_names[] = {
     {NULL, 0}};
 static const tp_opt_choice hands_names[] = {
     {"during_ramp", TP_HANDS_DURING_RAMP}, {"after_ramp", TP_HANDS_AFTER_RAMP}, {NULL, 0}};
+static const tp_opt_choice pmethod_names[] = {
+    {"steps", TP_PMETHOD_STEPS}, {"arclength", TP_PMETHOD_ARCLENGTH}, {NULL, 0}};
 static const tp_opt_choice scene_names[] = {
     {"pressurize", TP_SCENE_PRESSURIZE}, {"bend", TP_SCENE_BEND}, {NULL, 0}};
 static const tp_opt_choice solver_names[] = {
@@ -72,6 +74,8 @@ static const tp_option table[] = {
      .help = "target p R0 / (E t) (0: from pressure.p_atm)"},
     {"pressure", "steps", TP_OPT_INT, "10", "1", GE(1), LE(10000), F(p_steps),
      .help = "steps of the pressure ramp"},
+    {"pressure", "method", TP_OPT_ENUM, "steps", "-", .choices = pmethod_names, F(p_method),
+     .help = "ramp by Newton at equal steps, or by arclength continuation in p (the bending code)"},
     /* [hands] */
     {"hands", "on", TP_OPT_BOOL, "true", "-", F(hands_on),
      .help = "virtual hands: springs pulling the lid normals to the target angle"},

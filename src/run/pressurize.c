@@ -27,6 +27,7 @@
 #include "analysis/theory.h"
 #include "io/output.h"
 #include "run/run.h"
+#include "run/tube_ops.h"
 
 /* Least-squares fit through the origin; returns the slope at p = 0 (c_1) and
  * at pe. Returns nonzero if LAPACK fails. */
@@ -52,6 +53,82 @@ static int poly_slopes(const double *p, const double *e, int n, int d, double pe
     return info;
 }
 
+typedef struct ramp_t {
+    tp_run *r;
+    tp_csv *csv;
+    double *pp, *et, *ez; /* pressures and strains of the rows, for the moduli fit */
+    int n;
+    tp_geom_central_out *gc;
+} ramp_t;
+
+/* One row of pressure.csv for the current state r->x at the model's p. */
+static int ramp_row(ramp_t *rp, int iters, double frms, double xrms)
+{
+    tp_run *r = rp->r;
+    const double p = tp_model_params_of(r->model)->p;
+    double term[TP_NTERMS];
+    double E = tp_model_energy(r->model, r->x, term);
+    int rc = tp_geom_central(r->mesh, r->x, 0.5, rp->gc);
+    if (rc) return rc;
+    const tp_geom_central_out *gc = rp->gc;
+    rp->pp[rp->n] = p;
+    rp->et[rp->n] = gc->eps_thth;
+    rp->ez[rp->n] = gc->eps_zz;
+    rp->n++;
+    double row[] = { rp->n, p, p, p * gc->R, gc->R, gc->L, gc->eps_thth, gc->eps_zz,
+                     term[TP_TERM_STRETCH], term[TP_TERM_BEND], term[TP_TERM_PRESSURE],
+                     term[TP_TERM_HANDS], term[TP_TERM_CM], E, iters, frms,
+                     frms * r->u.force_N, xrms, tp_wtime() - r->t_start };
+    tp_log(1, "  p_hat %.5f  R %.6f  eps_thth %.6f  eps_zz %.6f  iterations %d  frms %.2e\n",
+           p * gc->R, gc->R, gc->eps_thth, gc->eps_zz, iters, frms);
+    tp_count("pressurize.steps", 1);
+    return tp_csv_row(rp->csv, row);
+}
+
+/* The ramp by the continuation code in lambda = p (tube_ops.h), as the
+ * bending scene follows theta: ds0 about p_target / steps, stopping at the
+ * first point past the target, which is then corrected by Newton at
+ * exactly p_target. */
+static int ramp_arclength(ramp_t *rp)
+{
+    tp_run *r = rp->r;
+    const tp_case *c = &r->cs;
+    const double pt = r->u.p_hat0;
+    tube_ctx tc = { r, TP_PARAM_P };
+    tp_cont_ops ops = tp_tube_ops(&tc);
+    ops.eigs = NULL; /* the straight tube's stability is not at stake here */
+    const double ds = M_SQRT2 * pt / c->p_steps;
+    tp_cont_opts o = { .ds0 = ds, .ds_min = 1e-6 * ds, .ds_max = 4 * ds, .lam_min = -pt, .lam_max = pt,
+                       .corr_maxit = 15, .corr_target = 6, .ftol = c->ftol, .xtol = c->xtol, .max_angle = 0.3,
+                       .event_tol = c->event_tol, .nev = 0, .direction = 1 };
+    tp_model_params_of(r->model)->p = 0;
+    tp_cont *cn = tp_cont_create(&ops, &o, r->x, 0.0);
+    if (!cn) return TP_ERR_NOMEM;
+    int rc = TP_OK;
+    for (int k = 0; k < c->max_steps && !rc; k++) {
+        tp_cont_point pt_;
+        int ev;
+        tp_reason why;
+        if ((rc = tp_cont_step(cn, &pt_, &ev, &why)) != TP_OK) break;
+        if (why == TP_STEP_TOO_SMALL) { rc = TP_ERR_NUMERIC; break; } /* message set by the step */
+        if (why == TP_MAXITER) break; /* past the target: correct at it below */
+        memcpy(r->x, tp_cont_x(cn), sizeof(double) * 3 * r->mesh->nv);
+        tp_model_params_of(r->model)->p = pt_.lam;
+        if ((rc = ramp_row(rp, pt_.iters, pt_.res, 0)) != TP_OK) break;
+    }
+    tp_cont_free(&cn);
+    if (rc) return rc;
+    tp_model_params_of(r->model)->p = pt;
+    tp_solve_stats st;
+    if ((rc = tp_run_solve(r, &st)) != TP_OK) return rc;
+    if (st.reason != TP_CONVERGED) {
+        tp_error_set(TP_ERR_NUMERIC, "pressure ramp (arclength): newton at the target p_hat0 %.5g stopped: %s", pt,
+                     tp_reason_name(st.reason));
+        return TP_ERR_NUMERIC;
+    }
+    return ramp_row(rp, st.iter, st.frms, st.xrms);
+}
+
 int tp_ramp_pressure(tp_run *r)
 {
     const tp_case *c = &r->cs;
@@ -67,38 +144,30 @@ int tp_ramp_pressure(tp_run *r)
     if (rc) return rc;
     tp_csv *csv = tp_csv_open(path, ncol, cols, 0);
     if (!csv) return tp_error_code() ? tp_error_code() : TP_ERR_IO;
-    double *pp = malloc(sizeof(double) * (ns + 1)), *et = malloc(sizeof(double) * (ns + 1));
-    double *ez = malloc(sizeof(double) * (ns + 1));
+    const int cap = ns + c->max_steps + 2; /* rows of either ramp */
+    double *pp = malloc(sizeof(double) * cap), *et = malloc(sizeof(double) * cap);
+    double *ez = malloc(sizeof(double) * cap);
     if (!pp || !et || !ez) { free(pp); free(et); free(ez); tp_csv_close(&csv); return TP_ERR_NOMEM; }
     tp_geom_central_out gc = { 0 };
-    for (int s = 1; s <= ns && !rc; s++) {
-        par->p = c->pressure_on ? r->u.p_hat0 * s / ns : 0;
-        tp_solve_stats st;
-        rc = tp_run_solve(r, &st);
-        if (rc) break;
-        if (st.reason != TP_CONVERGED) {
-            tp_error_set(TP_ERR_NUMERIC, "pressure step %d/%d (p_hat0 %.5g): %s solver stopped: %s after %d "
-                         "iterations, rms force %.3e (ftol %.3e)", s, ns, par->p,
-                         c->solver == TP_SOLVER_CG ? "cg" : "newton", tp_reason_name(st.reason), st.iter,
-                         st.frms, c->ftol);
-            rc = TP_ERR_NUMERIC;
-            break;
+    ramp_t rp = { r, csv, pp, et, ez, 0, &gc };
+    if (c->p_method == TP_PMETHOD_ARCLENGTH && c->pressure_on && c->solver == TP_SOLVER_NEWTON) {
+        rc = ramp_arclength(&rp);
+    } else {
+        for (int s = 1; s <= ns && !rc; s++) {
+            par->p = c->pressure_on ? r->u.p_hat0 * s / ns : 0;
+            tp_solve_stats st;
+            rc = tp_run_solve(r, &st);
+            if (!rc && st.reason != TP_CONVERGED) {
+                tp_error_set(TP_ERR_NUMERIC, "pressure step %d/%d (p_hat0 %.5g): %s solver stopped: %s after %d "
+                             "iterations, rms force %.3e (ftol %.3e)", s, ns, par->p,
+                             c->solver == TP_SOLVER_CG ? "cg" : "newton", tp_reason_name(st.reason), st.iter,
+                             st.frms, c->ftol);
+                rc = TP_ERR_NUMERIC;
+            }
+            if (!rc) rc = ramp_row(&rp, st.iter, st.frms, st.xrms);
         }
-        double term[TP_NTERMS];
-        double E = tp_model_energy(r->model, r->x, term);
-        if ((rc = tp_geom_central(r->mesh, r->x, 0.5, &gc)) != TP_OK) break;
-        pp[s - 1] = par->p;
-        et[s - 1] = gc.eps_thth;
-        ez[s - 1] = gc.eps_zz;
-        double row[] = { s, par->p, par->p, par->p * gc.R, gc.R, gc.L, gc.eps_thth, gc.eps_zz,
-                         term[TP_TERM_STRETCH], term[TP_TERM_BEND], term[TP_TERM_PRESSURE],
-                         term[TP_TERM_HANDS], term[TP_TERM_CM], E, st.iter, st.frms,
-                         st.frms * r->u.force_N, st.xrms, tp_wtime() - r->t_start };
-        rc = tp_csv_row(csv, row);
-        tp_log(1, "  p_hat %.5f  R %.6f  eps_thth %.6f  eps_zz %.6f  iterations %d  frms %.2e\n",
-               par->p * gc.R, gc.R, gc.eps_thth, gc.eps_zz, st.iter, st.frms);
-        tp_count("pressurize.steps", 1);
     }
+    const int npts = rp.n;
     int crc = tp_csv_close(&csv);
     if (!rc) rc = crc;
     r->R_p = gc.R;
@@ -113,10 +182,10 @@ int tp_ramp_pressure(tp_run *r)
         cJSON_AddNumberToObject(res, "eps_zz", gc.eps_zz);
         cJSON_AddNumberToObject(res, "eps_thth_linear_theory", par->p * gc.R * (1 - 1.0 / 6));
         cJSON_AddNumberToObject(res, "eps_zz_linear_theory", par->p * gc.R * (0.5 - 1.0 / 3));
-        int d = ns < 5 ? ns : 5;
+        int d = npts < 5 ? npts : 5;
         double s0t, set, s0z, sez;
-        if (c->pressure_on && ns >= 1 && !poly_slopes(pp, et, ns, d, par->p, &s0t, &set)
-            && !poly_slopes(pp, ez, ns, d, par->p, &s0z, &sez)) {
+        if (c->pressure_on && npts >= 1 && !poly_slopes(pp, et, npts, d, par->p, &s0t, &set)
+            && !poly_slopes(pp, ez, npts, d, par->p, &s0z, &sez)) {
             double Y0 = 0, nu0 = 0, Ye = 0, nue = 0;
             if (tp_theory_effective_moduli(s0t, s0z, &Y0, &nu0) || tp_theory_effective_moduli(set, sez, &Ye, &nue)) {
                 tp_run_warn(r, "effective moduli: %s", tp_error_msg());

@@ -20,6 +20,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Sets the load parameter lambda on the model. */
+static void set_load(tube_ctx *t, double lam)
+{
+    tp_model_params *p = tp_model_params_of(t->r->model);
+    if (t->param == TP_PARAM_P) p->p = lam;
+    else p->theta = lam;
+}
+
 static void zero_fixed(tube_ctx *t, double *g)
 {
     int f = tp_hess_fixed_vertex(t->r->H);
@@ -29,13 +37,13 @@ static void zero_fixed(tube_ctx *t, double *g)
 static double op_energy(void *ctx, const double *x, double lam)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
+    set_load(t, lam);
     return tp_model_energy(t->r->model, x, NULL);
 }
 static int op_grad(void *ctx, const double *x, double lam, double *g)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
+    set_load(t, lam);
     (void)tp_model_gradient(t->r->model, x, g, NULL);
     zero_fixed(t, g);
     return TP_OK;
@@ -43,21 +51,23 @@ static int op_grad(void *ctx, const double *x, double lam, double *g)
 static int op_gl(void *ctx, const double *x, double lam, double *dg)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
-    tp_model_dgrad_dtheta(t->r->model, x, dg);
+    set_load(t, lam);
+    if (t->param == TP_PARAM_P) tp_model_dgrad_dp(t->r->model, x, dg);
+    else tp_model_dgrad_dtheta(t->r->model, x, dg);
     zero_fixed(t, dg);
     return TP_OK;
 }
 static double op_El(void *ctx, const double *x, double lam)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
+    set_load(t, lam);
+    if (t->param == TP_PARAM_P) return -tp_mesh_volume(t->r->mesh, x); /* dE/dp = -V */
     return tp_model_dE_dtheta(t->r->model, x);
 }
 static int op_factor(void *ctx, const double *x, double lam, int want_inertia, tp_factor_info *fi)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
+    set_load(t, lam);
     const double s = TP_SHIFT_FLOOR * t->r->u.ks;
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
     if (!rc) rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LLT, fi);
@@ -76,7 +86,7 @@ static int op_solve(void *ctx, const double *b, double *y)
 static int op_eigs(void *ctx, const double *x, double lam, int k, const double *warm, double *ev, double *vec)
 {
     tube_ctx *t = ctx;
-    tp_model_params_of(t->r->model)->theta = lam;
+    set_load(t, lam);
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
     if (rc) return -rc;
     tp_eig_opts eo = { .k = k, .sigma = -1e-7 * t->r->u.ks, .tol = t->r->cs.eig_tol, .maxiter = 3000, .ncv = 0 };
@@ -95,7 +105,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
 {
     tube_ctx *t = ctx;
     tp_run *r = t->r;
-    tp_model_params_of(r->model)->theta = lam;
+    set_load(t, lam);
     tp_solve_opts o = { .ftol = 1e3 * r->cs.ftol, .xtol = 1e3 * r->cs.xtol, .maxiter = (int)r->cs.relax_maxiter,
                         .indefinite = TP_INDEF_SHIFT, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 1 };
     tp_solve_stats st;
