@@ -63,7 +63,7 @@ test: unit-test
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 TP_ASAN=1 $(MAKE) asan-test
 
 quickstart: $(BUILD)/tubepath
-	$(BUILD)/tubepath run cases/quickstart.ini
+	$(BUILD)/tubepath run cases/quickstart.ini --force
 
 $(BUILD)/bench: bench/bench.c $(BUILD)/libtubepath.a $(HDRS)
 	$(CC) $(CFLAGS) $< -o $@ $(BUILD)/libtubepath.a $(LDFLAGS) $(LDLIBS)
