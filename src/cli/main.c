@@ -1,6 +1,6 @@
 /* main.c - the tubepath program: subcommand dispatch and argument parsing.
  *
- *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]
+ *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]
  *   tubepath help keys [--markdown]
  *   tubepath theory [options]        (see tubepath theory --help)
  *   tubepath plot RUN_DIR...         (tools/plot.py through /usr/bin/python3)
@@ -26,7 +26,7 @@ static void usage(FILE *f)
     fprintf(f,
             "tubepath %s - path following for pressurized tubes under bending\n\n"
             "usage:\n"
-            "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose] [--profile]\n"
+            "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
             "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
@@ -51,7 +51,6 @@ static int cmd_run(int argc, char **argv)
             sets[nsets++] = argv[++i];
         } else if (!strncmp(a, "--set=", 6)) sets[nsets++] = a + 6;
         else if (!strcmp(a, "--force")) fl.force = 1;
-        else if (!strcmp(a, "--profile")) fl.profile = 1;
         else if (!strcmp(a, "--quiet")) tp_log_level = 0;
         else if (!strcmp(a, "--verbose")) tp_log_level = 2;
         else if (a[0] == '-') { fprintf(stderr, "tubepath run: unknown option '%s'\n", a); free(sets); return 2; }

@@ -27,6 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "analysis/geometry.h"
 #include "analysis/modes.h"
@@ -191,6 +192,7 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
     tp_time_add("events.locate", tp_wtime() - t0);
     if (rc) return rc;
     const int id = ++b->nevent;
+    if (tp_log_level == 1 && isatty(STDERR_FILENO)) fputc('\n', stderr); /* end the progress line */
     tp_model_params_of(r->model)->theta = ev.lam;
     obs o;
     if ((rc = observe(b, ev.x, ev.dEdl, &o)) != TP_OK) { tp_event_clear(&ev); return rc; }
@@ -317,6 +319,23 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
     return write_events(b);
 }
 
+/* Progress: on a terminal one line rewritten in place (step, theta, K_hat,
+ * M_hat, events so far, the time left to theta_max at the mean rate so
+ * far); nothing when stderr is not a terminal; a full line per step with
+ * --verbose. */
+static void progress(bend *b, const char *label, const tp_cont_point *pt, const obs *o, double t0)
+{
+    const double th = pt->lam / DEG, tmax = b->r->cs.theta_max_deg, el = tp_wtime() - t0;
+    if (tp_log_level >= 2) {
+        tp_log(2, "  [%s] step %4d  theta %8.4f deg  K_hat %.5f  M_hat %.6f  neg %d  newton %d  ds %.3g deg\n", label,
+               b->step, th, o->K_lids, o->M, pt->neg, pt->iters, pt->ds / (M_SQRT2 * DEG));
+    } else if (tp_log_level == 1 && isatty(STDERR_FILENO)) {
+        double left = th > 0 ? el * (tmax - th) / th : 0;
+        fprintf(stderr, "\r  [%s] step %d  theta %.3f deg  K_hat %.5f  M_hat %.5f  events %d  ~%.0f s left   ",
+                label, b->step, th, o->K_lids, o->M, b->nevent, left > 0 ? left : 0);
+    }
+}
+
 int tp_scene_bend(tp_run *r)
 {
     const tp_case *cs = &r->cs;
@@ -385,6 +404,7 @@ int tp_scene_bend(tp_run *r)
     double *xs = tp_malloc(sizeof(double) * 3 * r->mesh->nv);
     if (!xs) { rc = TP_ERR_NOMEM; goto out; }
     const char *why_stop = NULL;
+    const double t_bend = tp_wtime();
     int branch = 0, nfirst = 0;
     double lam0 = 0, last_lambda = 0;
     const double *x_start = r->x;
@@ -419,8 +439,7 @@ int tp_scene_bend(tp_run *r)
             par->theta = pt.lam;
             if ((rc = observe(&b, tp_cont_x(c), pt.dEdl, &o)) != TP_OK) break;
             if ((rc = write_row(&b, label, tp_cont_x(c), &pt, &o)) != TP_OK) break;
-            tp_log(1, "  [%s] step %4d  theta %8.4f deg  K_hat %.5f  M_hat %.6f  neg %d  newton %d  ds %.3g deg\n", label,
-                   b.step, pt.lam / DEG, o.K_lids, o.M, pt.neg, pt.iters, pt.ds / (M_SQRT2 * DEG));
+            progress(&b, label, &pt, &o, t_bend);
             if (ev != TP_EVENT_NONE) {
                 double ls;
                 rc = handle_event(&b, c, ev, branch, &nfirst, &last_lambda, xs, &ls, &switched, &why_stop);
@@ -440,6 +459,7 @@ int tp_scene_bend(tp_run *r)
         tp_cont_free(&c);
     }
     if (!rc && !why_stop) why_stop = "unknown";
+    if (tp_log_level == 1 && isatty(STDERR_FILENO)) fputc('\n', stderr);
     if (why_stop) {
         cJSON_AddStringToObject(r->summary, "stop", why_stop);
         tp_log(1, "tubepath: branch stopped: %s\n", why_stop);

@@ -30,7 +30,6 @@
 
 typedef struct tp_run_flags {
     int force;    /* move an existing run directory aside */
-    int profile;  /* per-phase detail in the report */
 } tp_run_flags;
 
 typedef struct tp_run {
