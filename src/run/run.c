@@ -147,6 +147,10 @@ int tp_run_setup(tp_run *r)
     };
     if (c->pressure_on) par.terms |= TP_TERM_BIT(TP_TERM_PRESSURE);
     if (c->cm_on && c->K_cm > 0) par.terms |= TP_TERM_BIT(TP_TERM_CM);
+    /* Analyses a scene may skip are declared, so that the report shows
+     * their zero calls rather than nothing. */
+    static const char *const analyses[] = { "eigs.calls", "eigs.opx", "cont.steps", "relax.calls", "bend.rows" };
+    for (size_t k = 0; k < sizeof analyses / sizeof analyses[0]; k++) tp_count_declare(analyses[k]);
     /* The hands are switched on by the scene (protocol), not here. */
     t0 = tp_wtime();
     r->model = tp_model_create(r->mesh, &par);
