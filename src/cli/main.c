@@ -1,6 +1,7 @@
 /* main.c - the tubepath program: subcommand dispatch and argument parsing.
  *
  *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]
+ *   tubepath run --resume RUN_DIR          (continue a bending run from its checkpoint)
  *   tubepath help keys [--markdown]
  *   tubepath theory [options]        (see tubepath theory --help)
  *   tubepath plot RUN_DIR...         (tools/plot.py through /usr/bin/python3)
@@ -27,6 +28,7 @@ static void usage(FILE *f)
             "tubepath %s - path following for pressurized tubes under bending\n\n"
             "usage:\n"
             "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]\n"
+            "  tubepath run --resume RUN_DIR      continue an interrupted bending run from its checkpoint\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
             "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
@@ -37,7 +39,7 @@ static void usage(FILE *f)
 
 static int cmd_run(int argc, char **argv)
 {
-    const char *file = NULL;
+    const char *file = NULL, *resume = NULL;
     tp_run_flags fl = { 0 };
     /* Overrides are applied after the file, in order, whatever their place
      * on the command line. */
@@ -51,11 +53,24 @@ static int cmd_run(int argc, char **argv)
             sets[nsets++] = argv[++i];
         } else if (!strncmp(a, "--set=", 6)) sets[nsets++] = a + 6;
         else if (!strcmp(a, "--force")) fl.force = 1;
+        else if (!strcmp(a, "--resume")) {
+            if (i + 1 >= argc) { fprintf(stderr, "tubepath run: --resume needs a run directory\n"); free(sets); return 2; }
+            resume = argv[++i];
+        }
         else if (!strcmp(a, "--quiet")) tp_log_level = 0;
         else if (!strcmp(a, "--verbose")) tp_log_level = 2;
         else if (a[0] == '-') { fprintf(stderr, "tubepath run: unknown option '%s'\n", a); free(sets); return 2; }
         else if (!file) file = a;
         else { fprintf(stderr, "tubepath run: more than one case file ('%s', '%s')\n", file, a); free(sets); return 2; }
+    }
+    if (resume) {
+        if (file || nsets) {
+            fprintf(stderr, "tubepath run: --resume takes the case from the run directory (no case file or --set)\n");
+            free(sets);
+            return 2;
+        }
+        free(sets);
+        return tp_run_resume(resume, &fl);
     }
     if (!file) { fprintf(stderr, "tubepath run: no case file given\n"); usage(stderr); free(sets); return 2; }
     tp_case c;

@@ -212,6 +212,35 @@ int tp_cont_describe(tp_cont *c, tp_cont_point *pt)
     return TP_OK;
 }
 
+void tp_cont_snapshot(const tp_cont *c, double *tl, double *w, double *ds, const double **tx,
+                      const double **warm)
+{
+    *tl = c->tl;
+    *w = c->w;
+    *ds = c->ds;
+    *tx = c->tx;
+    *warm = c->warm;
+}
+
+int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds, const double *warm,
+                   tp_cont_point *pt)
+{
+    const size_t sz = sizeof(double) * c->n;
+    c->w = w;
+    c->ds = ds;
+    memcpy(c->warm, warm, sz);
+    memcpy(c->txn, tx, sz); /* the saved tangent orients the recomputed one */
+    int rc = tpc_describe_at(c, c->x, c->lam, &c->cur);
+    if (!rc) rc = c->ops.gradient(c->ops.ctx, c->x, c->lam, c->g);
+    if (rc) return rc;
+    c->cur.res = tpc_rms(c, c->g);
+    if ((rc = tpc_tangent(c, c->x, c->lam, c->txn, tl, c->tx, &c->tl)) != TP_OK) return rc;
+    c->cur.tl = c->tl;
+    c->have_tangent = 1;
+    *pt = c->cur;
+    return TP_OK;
+}
+
 int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
 {
     const int n = c->n;

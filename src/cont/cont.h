@@ -122,6 +122,16 @@ const tp_cont_point *tp_cont_current(const tp_cont *c);
  * used for the first point of a branch. */
 int tp_cont_describe(tp_cont *c, tp_cont_point *pt);
 
+/* Checkpoints: what the next step depends on beyond x and lambda (the unit
+ * tangent, the norm's weight, the step, the eigen warm start). Restoring
+ * them and describing the point again (which rebuilds the factorization in
+ * place exactly, all of it being deterministic) continues the branch bit for
+ * bit as if it had not stopped. */
+void tp_cont_snapshot(const tp_cont *c, double *tl, double *w, double *ds, const double **tx,
+                      const double **warm);
+int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds, const double *warm,
+                   tp_cont_point *pt);
+
 /* Branch switching at a located bifurcation: perturbs ev->x by +-amp along
  * ev->mode at lambda = ev->lam + dlam (just past the event), relaxes with
  * `relax` (NLCG for the tube; may be NULL) and polishes with Newton on g,

@@ -33,6 +33,7 @@
 #include "analysis/modes.h"
 #include "analysis/theory.h"
 #include "io/output.h"
+#include "run/checkpoint.h"
 #include "run/run.h"
 #include "run/tube_ops.h"
 
@@ -102,7 +103,7 @@ static const char *const base_cols[] = {
 static const char *const tail_cols[] = { "newton_iter", "ds_deg", "residual", "wall_s" };
 #define NTAIL 4
 
-static int open_csv(bend *b)
+static int open_csv(bend *b, int append)
 {
     const char *names[NBASE + MAXEV + NTAIL];
     static char eign[MAXEV][16];
@@ -113,7 +114,7 @@ static int open_csv(bend *b)
     char p[1200];
     int rc = tp_run_path(b->r, "branch.csv", p, sizeof p);
     if (rc) return rc;
-    b->csv = tp_csv_open_labelled(p, "branch", k, names, 0);
+    b->csv = tp_csv_open_labelled(p, "branch", k, names, append);
     return b->csv ? TP_OK : (tp_error_code() ? tp_error_code() : TP_ERR_IO);
 }
 
@@ -343,11 +344,36 @@ int tp_scene_bend(tp_run *r)
         tp_error_set(TP_ERR_INPUT, "protocol.scene = bend needs the Hessian: solver.method = newton or analysis.eigen = true");
         return TP_ERR_INPUT;
     }
-    int rc = tp_ramp_pressure(r);
-    if (rc) return rc;
+    const int n3 = 3 * r->mesh->nv;
+    tp_ckpt ck = { 0 };
+    double *ck_tx = NULL, *ck_warm = NULL;
+    cJSON *saved = NULL;
+    int rc = TP_OK;
     tp_model_params *par = tp_model_params_of(r->model);
-    par->terms |= TP_TERM_BIT(TP_TERM_HANDS);
-    if (cs->hands_protocol == TP_HANDS_AFTER_RAMP) {
+    if (r->resume) {
+        ck_tx = tp_malloc(sizeof(double) * n3);
+        ck_warm = tp_malloc(sizeof(double) * n3);
+        if (!ck_tx || !ck_warm) { free(ck_tx); free(ck_warm); return TP_ERR_NOMEM; }
+        if ((rc = tp_ckpt_read(r->dir, r->mesh->nv, &ck, r->x, ck_tx, ck_warm, (void **)&saved)) != TP_OK) {
+            free(ck_tx); free(ck_warm);
+            return rc;
+        }
+        par->p = ck.p;
+        par->terms = ck.terms;
+        par->theta = ck.lam;
+        r->R_p = ck.R_p;
+        r->L_p = ck.L_p;
+        /* What the interrupted run had reported: its ramp, results, warnings. */
+        cJSON *it = cJSON_DetachItemFromObject(saved, "pressure_ramp");
+        if (it) cJSON_AddItemToObject(r->summary, "pressure_ramp", it);
+        cJSON *w = cJSON_GetObjectItem(saved, "warnings"), *wi;
+        cJSON_ArrayForEach(wi, w) cJSON_AddItemToArray(r->warnings, cJSON_Duplicate(wi, 1));
+        tp_log(1, "tubepath: resuming %s at step %d (theta %.6f deg, branch %s)\n", r->dir, ck.step, ck.lam / DEG, ck.label);
+    } else {
+        if ((rc = tp_ramp_pressure(r)) != TP_OK) return rc;
+        par->terms |= TP_TERM_BIT(TP_TERM_HANDS);
+    }
+    if (!r->resume && cs->hands_protocol == TP_HANDS_AFTER_RAMP) {
         /* The reference protocol turns the hands on now, at theta = 0: a
          * large non-convex step (the domed lids are pulled flat), solved by
          * shifted Newton whatever the scene's choice. */
@@ -376,7 +402,13 @@ int tp_scene_bend(tp_run *r)
                            .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 15, .corr_target = 6,
                            .ftol = cs->ftol, .xtol = cs->xtol, .max_angle = 0.3, .event_tol = cs->event_tol,
                            .nev = b.nev, .direction = 1 };
-    cJSON *res = cJSON_AddObjectToObject(r->summary, "results");
+    cJSON *res = saved ? cJSON_DetachItemFromObject(saved, "results") : NULL;
+    if (res) cJSON_AddItemToObject(r->summary, "results", res);
+    else res = cJSON_AddObjectToObject(r->summary, "results");
+    cJSON_DeleteItemFromObject(res, "theory"); /* recomputed below, identically */
+    cJSON_DeleteItemFromObject(res, "p_hat");
+    cJSON_DeleteItemFromObject(res, "R_pressurized");
+    cJSON_DeleteItemFromObject(res, "L_pressurized");
     cJSON_AddNumberToObject(res, "p_hat", b.p_hat);
     cJSON_AddNumberToObject(res, "R_pressurized", r->R_p);
     cJSON_AddNumberToObject(res, "L_pressurized", r->L_p);
@@ -389,6 +421,32 @@ int tp_scene_bend(tp_run *r)
     cJSON_AddNumberToObject(tho, "qiu_M_hat_w", b.on.qiu_M_w);
     cJSON_AddNumberToObject(tho, "lambda_sw", b.on.lambda_sw);
     b.events = cJSON_CreateArray();
+    if (r->resume) {
+        /* The events the checkpoint had seen; a later one is located again. */
+        char p[1200];
+        if (!(rc = tp_run_path(r, "events.json", p, sizeof p))) {
+            FILE *f = fopen(p, "r");
+            char *buf = NULL;
+            size_t cap = 0;
+            if (f) {
+                ssize_t k = getdelim(&buf, &cap, '\0', f);
+                fclose(f);
+                cJSON *old = k > 0 ? cJSON_Parse(buf) : NULL;
+                for (int i = 0; old && i < ck.nevent && i < cJSON_GetArraySize(old); i++)
+                    cJSON_AddItemToArray(b.events, cJSON_Duplicate(cJSON_GetArrayItem(old, i), 1));
+                cJSON_Delete(old);
+            }
+            free(buf);
+            if (cJSON_GetArraySize(b.events) != ck.nevent) {
+                tp_error_set(TP_ERR_INPUT, "%s: holds fewer events than the checkpoint saw (%d)", p, ck.nevent);
+                rc = TP_ERR_INPUT;
+            }
+        }
+        if (!rc && !(rc = tp_run_path(r, "branch.csv", p, sizeof p))) rc = tp_csv_truncate(p, ck.nrows);
+        b.nevent = ck.nevent;
+        b.step = ck.step;
+        if (rc) goto out;
+    }
     b.prof = tp_geom_profile_create(r->mesh->nring);
     b.ws = tp_wrinkle_ws_create();
     char dirs[1200];
@@ -396,7 +454,7 @@ int tp_scene_bend(tp_run *r)
     mkdir(dirs, 0777);
     tp_run_path(r, "states", dirs, sizeof dirs);
     mkdir(dirs, 0777);
-    if (!b.events || !b.prof || !b.ws || (rc = open_csv(&b)) != TP_OK) {
+    if (!b.events || !b.prof || !b.ws || (rc = open_csv(&b, r->resume)) != TP_OK) {
         rc = rc ? rc : TP_ERR_NOMEM;
         goto out;
     }
@@ -405,20 +463,28 @@ int tp_scene_bend(tp_run *r)
     if (!xs) { rc = TP_ERR_NOMEM; goto out; }
     const char *why_stop = NULL;
     const double t_bend = tp_wtime();
-    int branch = 0, nfirst = 0;
-    double lam0 = 0, last_lambda = 0;
+    int branch = r->resume ? ck.branch : 0, nfirst = r->resume ? ck.nfirst : 0, resuming = r->resume;
+    double lam0 = r->resume ? ck.lam : 0, last_lambda = r->resume ? ck.last_lambda : 0;
     const double *x_start = r->x;
+    const long rows0 = r->resume ? ck.nrows : 0; /* rows already in branch.csv */
     char label[32] = "fundamental";
+    if (r->resume) snprintf(label, sizeof label, "%s", ck.label);
     while (!rc && !why_stop) {
         tp_cont *c = tp_cont_create(&b.ops, &b.co, x_start, lam0);
         if (!c) { rc = TP_ERR_NOMEM; break; }
         tp_cont_point pt;
-        if ((rc = tp_cont_describe(c, &pt)) != TP_OK) { tp_cont_free(&c); break; }
         obs o;
-        par->theta = pt.lam;
-        if ((rc = observe(&b, tp_cont_x(c), pt.dEdl, &o)) != TP_OK || (rc = write_row(&b, label, tp_cont_x(c), &pt, &o))) {
-            tp_cont_free(&c);
-            break;
+        if (resuming) {
+            resuming = 0;
+            if ((rc = tp_cont_resume(c, ck_tx, ck.tl, ck.w, ck.ds, ck_warm, &pt)) != TP_OK) { tp_cont_free(&c); break; }
+            par->theta = pt.lam;
+        } else {
+            if ((rc = tp_cont_describe(c, &pt)) != TP_OK) { tp_cont_free(&c); break; }
+            par->theta = pt.lam;
+            if ((rc = observe(&b, tp_cont_x(c), pt.dEdl, &o)) != TP_OK || (rc = write_row(&b, label, tp_cont_x(c), &pt, &o))) {
+                tp_cont_free(&c);
+                break;
+            }
         }
         int switched = 0;
         while (!rc && !why_stop && !switched) {
@@ -454,6 +520,21 @@ int tp_scene_bend(tp_run *r)
             if (o.folded) why_stop = "the innermost line folded (kink): the model is not physical beyond it";
             else if (why == TP_MAXITER) why_stop = "theta reached protocol.theta_max_deg";
             else if (o.K_lids > cs->kappa_max) why_stop = "K_hat reached protocol.kappa_max";
+            if (!switched && !why_stop) {
+                /* A checkpoint after every row (a switch checkpoints from the
+                 * new branch's first step on). */
+                tp_ckpt k = { .step = b.step, .branch = branch, .nevent = b.nevent, .nfirst = nfirst,
+                              .nrows = rows0 + tp_csv_nrows(b.csv), .last_lambda = last_lambda, .R_p = r->R_p,
+                              .L_p = r->L_p, .p = par->p, .terms = par->terms, .lam = tp_cont_lambda(c) };
+                snprintf(k.label, sizeof k.label, "%s", label);
+                const double *tx, *warm;
+                tp_cont_snapshot(c, &k.tl, &k.w, &k.ds, &tx, &warm);
+                if ((rc = tp_ckpt_write(r, &k, tp_cont_x(c), tx, warm)) != TP_OK) break;
+                if (tp_stop_signal) {
+                    why_stop = "interrupted by a signal after a checkpoint: continue with tubepath run --resume DIR";
+                    r->interrupted = tp_stop_signal;
+                }
+            }
         }
         if (!switched) memcpy(r->x, tp_cont_x(c), sizeof(double) * 3 * r->mesh->nv);
         tp_cont_free(&c);
@@ -477,6 +558,9 @@ int tp_scene_bend(tp_run *r)
     }
     free(xs);
 out:
+    free(ck_tx);
+    free(ck_warm);
+    cJSON_Delete(saved);
     if (b.csv) { int crc = tp_csv_close(&b.csv); if (!rc) rc = crc; }
     if (b.events) { if (!rc) rc = write_events(&b); cJSON_Delete(b.events); }
     tp_geom_profile_free(&b.prof);

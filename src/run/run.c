@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "io/output.h"
+#include "run/checkpoint.h"
 
 static int mkdir_p(const char *path)
 {
@@ -237,21 +238,13 @@ static void add_model_params(tp_run *r)
         if (p->terms & TP_TERM_BIT(k)) cJSON_AddItemToArray(t, cJSON_CreateString(tp_term_names[k]));
 }
 
-int tp_run_case(const tp_case *c, const tp_run_flags *fl)
+/* The run itself, once its directory is ready (new, or resumed). */
+static int run_body(tp_run *r_)
 {
-    tp_run r;
-    memset(&r, 0, sizeof r);
-    r.cs = *c;
-    r.flags = *fl;
-    r.t_start = tp_wtime();
-    if (c->threads > 0) omp_set_num_threads(c->threads);
-    if (c->outdir[0]) snprintf(r.dir, sizeof r.dir, "%s", c->outdir);
-    else snprintf(r.dir, sizeof r.dir, "runs/%s", c->name);
-    int rc = make_rundir(&r);
-    if (rc) {
-        tp_log(0, "tubepath: error: %s\n", tp_error_msg());
-        return rc == TP_ERR_INPUT ? 2 : 1;
-    }
+    tp_run r = *r_;
+    const tp_case *c = &r.cs;
+    int rc = TP_OK;
+    tp_install_signal_handlers();
     r.summary = cJSON_CreateObject();
     cJSON_AddStringToObject(r.summary, "program", "tubepath");
     cJSON_AddStringToObject(r.summary, "case", c->name);
@@ -260,11 +253,16 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     r.warnings = cJSON_AddArrayToObject(r.summary, "warnings");
     cJSON_AddNumberToObject(r.summary, "threads", omp_get_max_threads());
 
-    rc = tp_run_setup(&r);
-    if (!rc) {
+    if (!r.resume) rc = tp_case_json_write(&r);
+    if (!rc) rc = tp_run_setup(&r);
+    if (!rc && !r.resume) {
         char p[1200];
         rc = tp_run_path(&r, "reference.vtu", p, sizeof p);
         if (!rc) rc = tp_vtu_write(p, r.mesh, r.mesh->x0, NULL, 0);
+    }
+    if (!rc && r.resume && c->scene != TP_SCENE_BEND) {
+        tp_error_set(TP_ERR_INPUT, "--resume %s: only bending runs write checkpoints", r.dir);
+        rc = TP_ERR_INPUT;
     }
     if (!rc) {
         switch (c->scene) {
@@ -282,7 +280,8 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     const double peak_mb = ru.ru_maxrss / 1024.0; /* Linux: kilobytes */
     cJSON_AddNumberToObject(r.summary, "wall_seconds", wall);
     cJSON_AddNumberToObject(r.summary, "peak_memory_MB", peak_mb);
-    cJSON_AddStringToObject(r.summary, "status", rc ? "failed" : "completed");
+    cJSON_AddStringToObject(r.summary, "status", rc ? "failed" : r.interrupted ? "interrupted" : "completed");
+    if (r.resume) cJSON_AddBoolToObject(r.summary, "resumed", 1);
     if (rc) {
         cJSON_AddStringToObject(r.summary, "error", tp_error_msg());
         tp_log(0, "tubepath: run failed: %s\n", tp_error_msg());
@@ -298,8 +297,61 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
     free(js);
     if (wrc) tp_log(0, "tubepath: error: %s\n", tp_error_msg());
     if (!tp_run_path(&r, "RUNNING", p, sizeof p)) unlink(p);
-    tp_log(1, "tubepath: %s in %.1f s, peak memory %.0f MB; results in %s/\n", rc ? "failed" : "done", wall, peak_mb, r.dir);
+    tp_log(1, "tubepath: %s in %.1f s, peak memory %.0f MB; results in %s/\n",
+           rc ? "failed" : r.interrupted ? "interrupted" : "done", wall, peak_mb, r.dir);
+    const int sig = r.interrupted;
     tp_run_free(&r);
     if (rc == TP_ERR_INPUT) return 2;
-    return rc || wrc ? 1 : 0;
+    if (rc || wrc) return 1;
+    return sig ? 128 + sig : 0;
+}
+
+int tp_run_case(const tp_case *c, const tp_run_flags *fl)
+{
+    tp_run r;
+    memset(&r, 0, sizeof r);
+    r.cs = *c;
+    r.flags = *fl;
+    r.t_start = tp_wtime();
+    if (c->threads > 0) omp_set_num_threads(c->threads);
+    if (c->outdir[0]) snprintf(r.dir, sizeof r.dir, "%s", c->outdir);
+    else snprintf(r.dir, sizeof r.dir, "runs/%s", c->name);
+    int rc = make_rundir(&r);
+    if (rc) {
+        tp_log(0, "tubepath: error: %s\n", tp_error_msg());
+        return rc == TP_ERR_INPUT ? 2 : 1;
+    }
+    return run_body(&r);
+}
+
+int tp_run_resume(const char *dir, const tp_run_flags *fl)
+{
+    tp_run r;
+    memset(&r, 0, sizeof r);
+    r.flags = *fl;
+    r.t_start = tp_wtime();
+    r.resume = 1;
+    snprintf(r.dir, sizeof r.dir, "%s", dir);
+    int rc = tp_case_json_read(dir, &r.cs);
+    char p[1200];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/checkpoint.json", dir);
+    if (!rc && stat(p, &sb) != 0) {
+        tp_error_set(TP_ERR_INPUT, "--resume %s: no checkpoint.json there (only bending runs write checkpoints)", dir);
+        rc = TP_ERR_INPUT;
+    }
+    snprintf(p, sizeof p, "%s/RUNNING", dir);
+    FILE *f = rc ? NULL : fopen(p, "w");
+    if (!rc && !f) {
+        tp_error_set(TP_ERR_IO, "--resume %s: the directory is not writable: %s", dir, strerror(errno));
+        rc = TP_ERR_IO;
+    }
+    if (f) { fprintf(f, "tubepath run resumed (pid %ld)\n", (long)getpid()); fclose(f); }
+    if (rc) {
+        tp_log(0, "tubepath: error: %s\n", tp_error_msg());
+        return rc == TP_ERR_INPUT ? 2 : 1;
+    }
+    snprintf(r.cs.outdir, sizeof r.cs.outdir, "%s", dir);
+    if (r.cs.threads > 0) omp_set_num_threads(r.cs.threads);
+    return run_body(&r);
 }

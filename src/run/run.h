@@ -45,12 +45,17 @@ typedef struct tp_run {
     void *warnings;     /* cJSON array inside summary */
     double t_start;
     double R_p, L_p;    /* pressurized radius and length (central region) after the ramp */
+    int resume;         /* continuing from DIR's checkpoint (checkpoint.h) */
+    int interrupted;    /* the signal that stopped the run, 0 if none */
 } tp_run;
 
 /* Entry point of `tubepath run`: validates, builds, runs the scene, writes
  * the report. Returns a process exit status: 0 done, 1 the run failed
  * (numerical or I/O; the reason is printed and stored), 2 bad input. */
 int tp_run_case(const tp_case *c, const tp_run_flags *fl);
+/* `tubepath run --resume DIR`: the case from DIR/case.json, the state from
+ * its checkpoint; the same exit statuses. */
+int tp_run_resume(const char *dir, const tp_run_flags *fl);
 
 /* Shared steps, used by the scenes. */
 int tp_run_setup(tp_run *r);             /* mesh, units, model, Hessian, x = x0 */

@@ -1,0 +1,48 @@
+/* checkpoint.h - checkpoints of a bending run, and what a resumed run needs.
+ *
+ * After every accepted continuation point the run writes, each atomically
+ * (temporary file, fsync, rename), first checkpoint.bin (the state x, the
+ * tangent and the eigen warm start, 3 nv doubles each, with a checksum) and
+ * then checkpoint.json (the scalars of the continuation and of the scene,
+ * the rows and events written so far, the checksum of the .bin, and a copy
+ * of the summary built so far). A run killed at any moment leaves a
+ * consistent pair: the .json names the checksum of the .bin it belongs to.
+ * `tubepath run --resume DIR` reads the case from DIR/case.json, the pair,
+ * truncates branch.csv and events.json to what the checkpoint had seen, and
+ * continues; since every computation is deterministic, the resumed rows are
+ * those of an uninterrupted run.
+ *
+ * Failure modes: a missing, truncated or mismatched file is TP_ERR_INPUT
+ * with the file named; I/O errors TP_ERR_IO.
+ */
+#ifndef TP_CHECKPOINT_H
+#define TP_CHECKPOINT_H
+
+#include "run/run.h"
+
+typedef struct tp_ckpt {
+    int step, branch, nevent, nfirst;
+    long nrows;               /* rows of branch.csv covered */
+    char label[32];
+    double lam, tl, w, ds;    /* continuation state (cont.h, tp_cont_snapshot) */
+    double last_lambda;       /* the wrinkled branch's last wavelength (classification) */
+    double R_p, L_p, p;       /* pressurized radius, length and the pressure */
+    unsigned terms;           /* the model's active terms (hands on) */
+} tp_ckpt;
+
+int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm);
+/* Reads the pair; *summary receives the saved summary (a cJSON object the
+ * caller owns). */
+int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, double *warm, void **summary);
+/* Writes DIR/case.json (every key's value) at the start of a run, and reads
+ * it back for a resume. */
+int tp_case_json_write(tp_run *r);
+int tp_case_json_read(const char *dir, tp_case *c);
+/* Keeps the header and the first nrows rows of a CSV file (atomically). */
+int tp_csv_truncate(const char *path, long nrows);
+
+/* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row. */
+extern volatile int tp_stop_signal;
+void tp_install_signal_handlers(void);
+
+#endif
