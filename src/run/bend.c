@@ -30,6 +30,8 @@
 #include <unistd.h>
 
 #include "analysis/geometry.h"
+#include "analysis/intersect.h"
+#include "analysis/surface.h"
 #include "analysis/modes.h"
 #include "analysis/theory.h"
 #include "io/output.h"
@@ -42,6 +44,9 @@
 
 typedef struct obs {
     double gamma, kappa_lids, K_lids, K_med, kappa_med, M, Rx, Ry, lambda, A;
+    double N_z;        /* axial stress resultant / (E t) on the innermost line, central half */
+    long isect;        /* self-intersecting triangle pairs (0: none) */
+    double isect_z0;   /* reference z / L0 of the first ones */
     int multi, folded;
 } obs;
 
@@ -57,6 +62,8 @@ typedef struct bend {
     int nev, nevent, step;
     tp_geom_profile *prof;
     tp_wrinkle_ws *ws;
+    tp_isect_ws *isect;
+    double *Nzz;       /* nv: per-vertex N_zz of the current row */
 } bend;
 
 /* Observables of a state at theta (the model's theta must be set). */
@@ -92,13 +99,24 @@ static int observe(bend *b, const double *x, double dEdl, obs *o)
     } else {
         tp_error_clear(); /* no wrinkle signal: lambda = A = 0 */
     }
+    /* N_z: the springs' virial stress (surface.h), rotated to the local
+     * axis of each ring, averaged along the innermost line over the central
+     * half of the rings (away from the lids, as the paper does). */
+    tp_stress_out so = { .Nzz = b->Nzz };
+    if ((rc = tp_surface_stress(r->mesh, x, r->u.ks, NULL, NULL, &so)) != TP_OK) return rc;
+    if ((rc = tp_surface_inner_mean(r->mesh, b->Nzz, 0.5, &o->N_z, NULL)) != TP_OK) return rc;
+    /* Self-intersection: the first pairs of triangles that cross. */
+    tp_isect_out io;
+    if ((rc = tp_isect_find(b->isect, x, NULL, &io)) != TP_OK) return rc;
+    o->isect = io.npairs;
+    o->isect_z0 = io.npairs ? 0.5 * (io.z0_min + io.z0_max) / r->mesh->L0 : 0;
     return TP_OK;
 }
 
 static const char *const base_cols[] = {
     "step", "theta_deg", "gamma_deg", "kappa_hat_lids", "K_hat_lids", "K_hat_medial", "kappa_hat_medial",
     "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
-    "lambda", "A", "neg", "n_eig" };
+    "lambda", "A", "N_z", "N_z_tft", "neg", "n_eig" };
 #define NBASE ((int)(sizeof base_cols / sizeof base_cols[0]))
 static const char *const tail_cols[] = { "newton_iter", "ds_deg", "residual", "wall_s" };
 #define NTAIL 4
@@ -125,13 +143,13 @@ static int write_row(bend *b, const char *label, const double *x, const tp_cont_
     tp_model_params_of(r->model)->theta = pt->lam;
     double E = tp_model_energy(r->model, x, term);
     tp_theory_point th;
-    double mt = 0, mq = 0;
-    if (tp_theory_point_compute(&b->on, o->K_lids, &th) == TP_OK) { mt = th.tft_M; mq = th.qiu_M; }
+    double mt = 0, mq = 0, nt = 0;
+    if (tp_theory_point_compute(&b->on, o->K_lids, &th) == TP_OK) { mt = th.tft_M; mq = th.qiu_M; nt = th.tft_n_z; }
     else tp_error_clear();
     double base[NBASE] = { b->step, pt->lam / DEG, o->gamma / DEG, o->kappa_lids, o->K_lids, o->K_med,
                            o->kappa_med, o->M, mt, mq, term[TP_TERM_STRETCH], term[TP_TERM_BEND],
                            term[TP_TERM_PRESSURE], term[TP_TERM_HANDS], term[TP_TERM_CM], E, o->Rx, o->Ry,
-                           o->lambda, o->A, pt->neg, pt->nevals };
+                           o->lambda, o->A, o->N_z, nt, pt->neg, pt->nevals };
     int k = 0;
     for (int i = 0; i < NBASE; i++) v[k++] = base[i];
     /* Eigenvalues that ARPACK did not deliver are written as 0; n_eig says
@@ -449,12 +467,14 @@ int tp_scene_bend(tp_run *r)
     }
     b.prof = tp_geom_profile_create(r->mesh->nring);
     b.ws = tp_wrinkle_ws_create();
+    b.isect = tp_isect_create(r->mesh);
+    b.Nzz = tp_malloc(sizeof(double) * r->mesh->nv);
     char dirs[1200];
     tp_run_path(r, "modes", dirs, sizeof dirs);
     mkdir(dirs, 0777);
     tp_run_path(r, "states", dirs, sizeof dirs);
     mkdir(dirs, 0777);
-    if (!b.events || !b.prof || !b.ws || (rc = open_csv(&b, r->resume)) != TP_OK) {
+    if (!b.events || !b.prof || !b.ws || !b.isect || !b.Nzz || (rc = open_csv(&b, r->resume)) != TP_OK) {
         rc = rc ? rc : TP_ERR_NOMEM;
         goto out;
     }
@@ -517,7 +537,19 @@ int tp_scene_bend(tp_run *r)
                     x_start = xs;
                 }
             }
-            if (o.folded) why_stop = "the innermost line folded (kink): the model is not physical beyond it";
+            if (o.isect) {
+                cJSON *e = cJSON_CreateObject();
+                cJSON_AddNumberToObject(e, "id", ++b.nevent);
+                cJSON_AddStringToObject(e, "kind", "self-intersection");
+                cJSON_AddStringToObject(e, "classification", "self-intersection");
+                cJSON_AddNumberToObject(e, "theta_deg", pt.lam / DEG);
+                cJSON_AddNumberToObject(e, "K_hat_lids", o.K_lids);
+                cJSON_AddNumberToObject(e, "pairs", (double)o.isect);
+                cJSON_AddNumberToObject(e, "z_over_L", o.isect_z0);
+                cJSON_AddItemToArray(b.events, e);
+                if ((rc = write_events(&b)) != TP_OK) break;
+                why_stop = "the surface intersects itself: the model is not physical beyond it";
+            } else if (o.folded) why_stop = "the innermost line folded (kink): the model is not physical beyond it";
             else if (why == TP_MAXITER) why_stop = "theta reached protocol.theta_max_deg";
             else if (o.K_lids > cs->kappa_max) why_stop = "K_hat reached protocol.kappa_max";
             if (!switched && !why_stop) {
@@ -565,5 +597,7 @@ out:
     if (b.events) { if (!rc) rc = write_events(&b); cJSON_Delete(b.events); }
     tp_geom_profile_free(&b.prof);
     tp_wrinkle_ws_free(&b.ws);
+    tp_isect_free(&b.isect);
+    free(b.Nzz);
     return rc;
 }
