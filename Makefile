@@ -46,7 +46,7 @@ $(BUILD)/libtubepath.a: $(LIB_OBJ)
 $(BUILD)/tubepath: $(CLI_OBJ) $(BUILD)/libtubepath.a
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BUILD)/tests/%: tests/%.c tests/testutil.h $(wildcard fuzz/*.h) $(BUILD)/libtubepath.a $(HDRS)
+$(BUILD)/tests/%: tests/%.c $(wildcard tests/*.h) $(wildcard fuzz/*.h) $(BUILD)/libtubepath.a $(HDRS)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -Itests $< -o $@ $(BUILD)/libtubepath.a $(LDFLAGS) $(LDLIBS) -lcmocka
 

@@ -11,10 +11,8 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "testutil.h"
+#include "testrun.h"
 #include "analysis/theory.h"
-#include "io/case.h"
-#include "run/run.h"
 
 typedef struct table { int ncol, nrow; char **names; char **label; double *v; } table;
 
@@ -64,29 +62,12 @@ static void free_table(table *t)
 
 static cJSON *read_json(const char *path)
 {
-    FILE *f = fopen(path, "r");
-    if (!f) fail_msg("cannot open %s", path);
-    static char buf[1 << 22];
-    size_t n = fread(buf, 1, sizeof buf - 1, f);
-    buf[n] = 0;
-    fclose(f);
-    cJSON *j = cJSON_Parse(buf);
+    cJSON *j = cJSON_Parse(tu_read_file(path));
     assert_non_null(j);
     return j;
 }
 
-static void run_case(tp_case *c, const char *dir)
-{
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
-    snprintf(c->outdir, sizeof c->outdir, "%s", dir);
-    snprintf(c->name, sizeof c->name, "test");
-    assert_int_equal(tp_case_validate(c), TP_OK);
-    tp_run_flags fl = { 0 };
-    tp_log_level = 0;
-    assert_int_equal(tp_run_case(c, &fl), 0);
-}
+static void run_case(tp_case *c, const char *dir) { assert_int_equal(tu_run_case(c, dir, "test"), 0); }
 
 static void small_tube(tp_case *c, double alpha, double p_hat, double edge, double L)
 {
@@ -177,7 +158,6 @@ static void test_wrinkling(void **s)
 
 int main(void)
 {
-    if (system("mkdir -p build/test-runs") != 0) return 1;
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_torque_envelope),
         cmocka_unit_test(test_wrinkling),

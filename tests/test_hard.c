@@ -8,34 +8,15 @@
  *    prescribed rotation) bend. */
 #include <string.h>
 
-#include "testutil.h"
-#include "io/case.h"
-#include "run/run.h"
+#include "testrun.h"
 
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "r");
-    if (!f) fail_msg("cannot open %s", path);
-    static char buf[1 << 20];
-    size_t n = fread(buf, 1, sizeof buf - 1, f);
-    buf[n] = 0;
-    fclose(f);
-    return buf;
-}
-
+/* Runs the case into dir and returns its summary.json. */
 static const char *run(tp_case *c, const char *dir)
 {
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf %s && mkdir -p build/test-runs", dir);
-    assert_int_equal(system(cmd), 0);
-    snprintf(c->outdir, sizeof c->outdir, "%s", dir);
-    snprintf(c->name, sizeof c->name, "hard");
-    assert_int_equal(tp_case_validate(c), TP_OK);
-    tp_run_flags fl = { 0 };
-    tp_log_level = 0;
-    assert_int_equal(tp_run_case(c, &fl), 0);
-    snprintf(cmd, sizeof cmd, "%s/summary.json", dir);
-    return slurp(cmd);
+    assert_int_equal(tu_run_case(c, dir, "hard"), 0);
+    char p[1200];
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    return tu_read_file(p);
 }
 
 static void base(tp_case *c, int scene)

@@ -15,9 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "testutil.h"
-#include "io/case.h"
-#include "run/run.h"
+#include "testrun.h"
 
 static void the_case(tp_case *c, const char *dir, int threads)
 {
@@ -34,21 +32,13 @@ static void the_case(tp_case *c, const char *dir, int threads)
     c->nev = 4;
     c->write_states = 0;
     c->threads = threads;
-    snprintf(c->outdir, sizeof c->outdir, "%s", dir);
-    snprintf(c->name, sizeof c->name, "resume");
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf %s && mkdir -p build/test-runs", dir);
-    assert_int_equal(system(cmd), 0);
-    assert_int_equal(tp_case_validate(c), TP_OK);
 }
 
 static int run_here(const char *dir, int threads)
 {
     tp_case c;
     the_case(&c, dir, threads);
-    tp_run_flags fl = { 0 };
-    tp_log_level = 0;
-    return tp_run_case(&c, &fl);
+    return tu_run_case(&c, dir, "resume");
 }
 
 static long rows_of(const char *dir)
@@ -69,10 +59,11 @@ static long rows_of(const char *dir)
  * the OpenMP runtime of a forked process is not usable. */
 static int run_and_signal(const char *dir, int sig, long rows)
 {
-    tp_case c;
-    the_case(&c, dir, 0); /* clears the directory */
     const char *bin = getenv("TP_BIN");
     if (!bin) skip();
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s' && mkdir -p build/test-runs", dir);
+    assert_int_equal(system(cmd), 0);
     char ini[1200];
     snprintf(ini, sizeof ini, "%s.ini", dir);
     FILE *f = fopen(ini, "w");
@@ -162,12 +153,7 @@ static void test_sigterm_clean(void **s)
     int st = run_and_signal("build/test-runs/resume-c", SIGTERM, 3);
     assert_true(WIFEXITED(st));
     assert_int_equal(WEXITSTATUS(st), 128 + SIGTERM);
-    FILE *f = fopen("build/test-runs/resume-c/summary.json", "r");
-    assert_non_null(f);
-    char buf[1 << 16];
-    size_t n = fread(buf, 1, sizeof buf - 1, f);
-    buf[n] = 0;
-    fclose(f);
+    const char *buf = tu_read_file("build/test-runs/resume-c/summary.json");
     assert_non_null(strstr(buf, "\"status\":\t\"interrupted\""));
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-c", &fl), 0);

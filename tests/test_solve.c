@@ -7,10 +7,8 @@
  *    (tools/energy_from_files.py). */
 #include <string.h>
 
-#include "testutil.h"
+#include "testrun.h"
 #include "analysis/geometry.h"
-#include "io/case.h"
-#include "run/run.h"
 #include "solve/solve.h"
 
 static tp_model *make_model(tp_mesh *m, double alpha, double p)
@@ -118,13 +116,7 @@ static void test_energy_from_files(void **s)
     c.p_hat = 0.05;
     c.p_steps = 2;
     c.eigen_on = 0;
-    snprintf(c.outdir, sizeof c.outdir, "build/test-runs/pressure");
-    snprintf(c.name, sizeof c.name, "pressure");
-    assert_int_equal(system("rm -rf build/test-runs/pressure && mkdir -p build/test-runs"), 0);
-    assert_int_equal(tp_case_validate(&c), TP_OK);
-    tp_run_flags fl = { 0 };
-    tp_log_level = 0;
-    assert_int_equal(tp_run_case(&c, &fl), 0);
+    assert_int_equal(tu_run_case(&c, "build/test-runs/pressure", "pressure"), 0);
     FILE *f = popen("/usr/bin/python3 tools/energy_from_files.py build/test-runs/pressure/reference.vtu "
                     "build/test-runs/pressure/state_final.vtu build/test-runs/pressure/summary.json", "r");
     assert_non_null(f);
@@ -167,15 +159,8 @@ static double ramp_R(int method, const char *dir)
     c.p_method = method;
     c.eigen_on = 0;
     c.write_states = 0;
-    snprintf(c.outdir, sizeof c.outdir, "%s", dir);
-    snprintf(c.name, sizeof c.name, "ramp");
+    assert_int_equal(tu_run_case(&c, dir, "ramp"), 0);
     char cmd[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf %s && mkdir -p build/test-runs", dir);
-    assert_int_equal(system(cmd), 0);
-    assert_int_equal(tp_case_validate(&c), TP_OK);
-    tp_run_flags fl = { 0 };
-    tp_log_level = 0;
-    assert_int_equal(tp_run_case(&c, &fl), 0);
     snprintf(cmd, sizeof cmd, "/usr/bin/python3 -c \"import json; print(repr(json.load(open('%s/summary.json'))"
              "['pressure_ramp']['R']))\"", dir);
     FILE *f = popen(cmd, "r");
