@@ -83,7 +83,7 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
     /* Scale the mode to unit RMS per node, so amp is a displacement. */
     double mr = rmsn(ev->mode, n, ops->nnode);
     int rc = TP_OK;
-    double bestE = INFINITY;
+    double bestE = INFINITY, runE = INFINITY;
     for (int sgn = 1; sgn >= -1 && !rc; sgn -= 2) {
         for (int i = 0; i < n; i++) x[i] = ev->x[i] + sgn * amp * ev->mode[i] / mr;
         if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
@@ -91,18 +91,26 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         double res;
         if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, &it, &res)) != TP_OK) break;
         tp_count("switch.tries", 1);
-        if (!(res < o->ftol)) {
-            tp_count("switch.rejected_unconverged", 1);
-            tp_log(1, "  switch (%+d): Newton polish did not converge (rms force %.3e)\n", sgn, res);
-            continue;
-        }
-        tp_factor_info fi;
-        if ((rc = ops->factor(ops->ctx, x, lam, 1, &fi)) != TP_OK) break;
         double E = ops->energy(ops->ctx, x, lam);
         for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];
         double dist = rmsn(dx, n, ops->nnode);
         const double margin = 1e-12 * fabs(E_ref);
-        if (fi.neg != 0) {
+        const int runaway = *found != TP_SWITCH_FOUND && E < E_ref - margin && dist > min_dist && E < runE;
+        tp_factor_info fi = { .neg = 0 };
+        if (res < o->ftol && (rc = ops->factor(ops->ctx, x, lam, 1, &fi)) != TP_OK) break;
+        if (!(res < o->ftol) || fi.neg != 0) {
+            if (runaway) {
+                runE = E;
+                memcpy(x_out, x, sizeof(double) * n);
+                *found = TP_SWITCH_RUNAWAY;
+                *E_out = E;
+            }
+        }
+        if (!(res < o->ftol)) {
+            tp_count("switch.rejected_unconverged", 1);
+            tp_log(1, "  switch (%+d): Newton polish did not converge (rms force %.3e, energy %.6g below the "
+                      "branch, distance %.3g)\n", sgn, res, E_ref - E, dist);
+        } else if (fi.neg != 0) {
             tp_count("switch.rejected_unstable", 1);
             tp_log(1, "  switch (%+d): state has %d negative eigenvalues\n", sgn, fi.neg);
         } else if (!(E < E_ref - margin)) {
@@ -114,7 +122,7 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         } else if (E < bestE) {
             bestE = E;
             memcpy(x_out, x, sizeof(double) * n);
-            *found = 1;
+            *found = TP_SWITCH_FOUND;
             *E_out = E;
         }
     }

@@ -138,9 +138,14 @@ int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds,
  * accepting a state that is stable (no negative eigenvalue), has lower
  * energy than the known branch there (E_ref), and lies at RMS distance
  * (sqrt(|dx|^2 / nnode)) > min_dist from it (x_ref). Of the two signs the
- * lower-energy acceptable state wins. Returns TP_OK with *found = 1 and x_out
- * set, or *found = 0 when neither sign gave such a state (the reasons are
- * logged). */
+ * lower-energy acceptable state wins. Returns TP_OK with *found =
+ * TP_SWITCH_FOUND and x_out set. When neither sign gave such a state (the
+ * reasons are logged) *found is TP_SWITCH_RUNAWAY if a candidate still ended
+ * below E_ref and farther than min_dist, unconverged or unstable: x_out and
+ * *E_out are then the lowest such candidate, the evidence of a snap (no
+ * stable state near the branch; the relaxation ran off toward a distant one).
+ * Otherwise TP_SWITCH_NONE. */
+enum { TP_SWITCH_NONE = 0, TP_SWITCH_FOUND = 1, TP_SWITCH_RUNAWAY = 2 };
 typedef int (*tp_relax_fn)(void *ctx, double *x, double lam);
 int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,
                    double amp, tp_relax_fn relax, const double *x_ref, double E_ref, double min_dist,

@@ -258,7 +258,10 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
            ev.neg_before, ev.neg_after);
     const int instability = ev.neg_after > ev.neg_before || kind == TP_EVENT_FOLD;
     const char *cls = kind == TP_EVENT_FOLD ? "fold" : (instability ? "secondary bifurcation" : "restabilisation");
-    if (instability && r->cs.switch_on && ev.mode) {
+    /* Switch only off a stable branch: past an event on an already unstable
+     * one the other negative directions remain, and no stable state is near. */
+    if (instability && ev.neg_before > 0) cls = kind == TP_EVENT_FOLD ? "fold (unstable branch)" : "bifurcation (unstable branch)";
+    if (instability && ev.neg_before == 0 && r->cs.switch_on && ev.mode) {
         const double dl = r->cs.switch_dtheta_deg * DEG;
         double *xref = tp_malloc(sizeof(double) * n);
         if (!xref) { tp_event_clear(&ev); return TP_ERR_NOMEM; }
@@ -282,9 +285,38 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
         free(xref);
         if (rc) { tp_event_clear(&ev); return rc; }
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
-        cJSON_AddBoolToObject(sw, "found", found);
+        cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
         cJSON_AddNumberToObject(sw, "theta_deg", (ev.lam + dl) / DEG);
-        if (found) {
+        if (found == TP_SWITCH_RUNAWAY) {
+            /* No stable state near the branch, but the relaxation ran
+             * downhill away from it: a snap. Its torque (the hands' 1/2
+             * dE/dtheta is defined off equilibrium too) says how much load
+             * the tube lost on the way; the state is kept for inspection,
+             * never continued from. */
+            const double lr = ev.lam + dl;
+            tp_model_params_of(r->model)->theta = lr;
+            obs os;
+            if ((rc = observe(b, xs, b->ops.dE_dlam(b->ops.ctx, xs, lr), &os)) != TP_OK) { tp_event_clear(&ev); return rc; }
+            tp_model_params_of(r->model)->theta = ev.lam;
+            const double drop = (o.M - os.M) / fabs(o.M);
+            cJSON_AddBoolToObject(sw, "runaway", 1);
+            cJSON_AddNumberToObject(sw, "energy_below_known_branch", isfinite(Eref) ? Eref - Es : 0);
+            cJSON_AddNumberToObject(sw, "M_hat", os.M);
+            cJSON_AddNumberToObject(sw, "torque_drop", drop);
+            if (drop > 0.05) {
+                cls = (*nfirst == 0) ? "collapse" : "kink";
+                *why_stop = (*nfirst == 0) ? "the tube collapsed (no stable state near the branch; the branch beyond is unstable)"
+                                           : "the tube kinked (no stable state near the branch; the branch beyond is unstable)";
+            } else if (*nfirst == 0) cls = "instability (no stable state found nearby)";
+            char f[64], p[1200];
+            snprintf(f, sizeof f, "states/event_%02d_runaway.vtu", id);
+            if (r->cs.write_states && !tp_run_path(r, f, p, sizeof p)) {
+                if ((rc = tp_run_write_state(r, f, xs)) != TP_OK) { tp_event_clear(&ev); return rc; }
+                cJSON_AddStringToObject(sw, "file", f);
+            }
+            tp_log(1, "tubepath: event %d: no stable state nearby; the relaxation ran away (torque drop %.0f%%)\n", id,
+                   100 * drop);
+        } else if (found) {
             *switched = 1;
             *lam_s = ev.lam + dl;
             tp_model_params_of(r->model)->theta = *lam_s;

@@ -1,0 +1,88 @@
+/* test_collapse.c - an unpressurized tube bent until it collapses (issue
+ * "at p = 0 the result must be a direct collapse"), small enough for make
+ * test: a thick shell (alpha = 0.05, wavelength 2 pi sqrt(alpha) R0 = 1.41
+ * R0, 6.1 edges) of length 16 R0 (about 2,300 vertices).
+ *
+ * Checked against Brazier's closed forms (NOTES.md section 4):
+ *  - along the fundamental branch the torque follows the Brazier curve
+ *    M_bar = pi (k - k^3 / 8), k = K_hat / alpha. Tolerance 5%: the curve is
+ *    the infinitely long thin tube's; the lids restrain ovalization over a
+ *    length of order R0 / sqrt(alpha) = 4.5 R0 at each end, and the wall's
+ *    own bending stiffness adds 2 alpha^2 = 0.5% to the slope;
+ *  - the first instability is a bifurcation at k = K_hat_lids / alpha within
+ *    10% of kappa_bar_w = 1.320: for a shell this thick the theory's
+ *    curvature is ambiguous to O(kappa_hat_w) = 1.32 alpha = 6.6% (medial
+ *    against innermost line, K = kappa / (1 + kappa R)), plus the ends;
+ *  - no stable state lies near the branch there: the switch's relaxation
+ *    runs away with a torque drop of more than 5%, classified "collapse",
+ *    and the run stops there with that reason.
+ * The relaxation budget is cut (analysis.relax_maxiter, solver.maxiter): a
+ * collapse never converges to a nearby state, so any budget only sets how
+ * long the runaway is followed. Skipped under the sanitizer build (TP_ASAN).
+ */
+#include <math.h>
+
+#include "testrun.h"
+
+static void test_collapse_p0(void **s)
+{
+    if (getenv("TP_ASAN")) skip(); /* minutes under the sanitizers; the solver paths it takes are covered there */
+    tp_case c;
+    tp_case_defaults(&c);
+    c.scene = TP_SCENE_BEND;
+    c.pressure_on = 0;
+    c.alpha = 0.05;
+    c.edge = 0.23;
+    c.L_over_R0 = 16;
+    c.theta_max_deg = 34;
+    c.ds0 = 2;
+    c.ds_max = 4;
+    c.max_steps = 40;
+    c.nev = 4;
+    c.relax_maxiter = 300;
+    c.maxiter = 5;
+    c.write_states = 0;
+    const char *dir = "build/test-runs/collapse";
+    assert_int_equal(tu_run_case(&c, dir, "collapse"), 0);
+    char p[1200];
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    cJSON *sum = read_json(p);
+    assert_string_equal(cJSON_GetObjectItem(sum, "status")->valuestring, "completed");
+    assert_non_null(strstr(cJSON_GetObjectItem(sum, "stop")->valuestring, "collapsed"));
+    const double alpha =
+        cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(sum, "results"), "theory"), "alpha")->valuedouble;
+    assert_true(fabs(alpha / 0.05 - 1) < 0.01);
+
+    snprintf(p, sizeof p, "%s/events.json", dir);
+    cJSON *ev = read_json(p);
+    cJSON *e = cJSON_GetArrayItem(ev, 0);
+    assert_non_null(e);
+    assert_string_equal(cJSON_GetObjectItem(e, "kind")->valuestring, "bifurcation");
+    assert_string_equal(cJSON_GetObjectItem(e, "classification")->valuestring, "collapse");
+    const double th_w = cJSON_GetObjectItem(e, "theta_deg")->valuedouble;
+    const double kw = cJSON_GetObjectItem(e, "K_hat_lids")->valuedouble / alpha;
+    assert_true(fabs(kw / 1.320 - 1) < 0.10);
+    cJSON *sw = cJSON_GetObjectItem(e, "switch");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "runaway")));
+    assert_true(cJSON_GetObjectItem(sw, "torque_drop")->valuedouble > 0.05);
+
+    snprintf(p, sizeof p, "%s/branch.csv", dir);
+    table t = read_csv(p);
+    int nbr = 0;
+    for (int i = 1; i < t.nrow && at(&t, i, "theta_deg") < th_w; i++, nbr++) {
+        const double k = at(&t, i, "K_hat_lids") / alpha, M = at(&t, i, "M_hat") / alpha;
+        const double brazier = M_PI * (k - k * k * k / 8);
+        assert_true(fabs(M / brazier - 1) < 0.05);
+    }
+    assert_true(nbr >= 5);
+
+    free_table(&t);
+    cJSON_Delete(ev);
+    cJSON_Delete(sum);
+}
+
+int main(void)
+{
+    const struct CMUnitTest t[] = { cmocka_unit_test(test_collapse_p0) };
+    return cmocka_run_group_tests(t, NULL, NULL);
+}
