@@ -640,20 +640,15 @@ static void test_eigs(void **state)
     check_pairs(H, nv, F, ev, vec, nc, w, k);
     assert_true(tp_counter_get("eigs.opx") > opx0);
 
-    /* sigma inside the spectrum: the k eigenvalues nearest sigma, via LDL^T */
+    /* sigma inside the spectrum (an indefinite H - sigma I, as on an
+     * unstable branch with sigma a tiny shift): ARPACK alone would return the
+     * k eigenvalues nearest sigma, w[3..8], missing the lowest; sigma is
+     * lowered below the spectrum first, so the k smallest come back. */
     tp_eig_opts o2 = { k, 0.5 * (w[5] + w[6]), 0, 0, 0 };
+    long low0 = tp_counter_get("eigs.sigma_lowered");
     nc = tp_eigs_smallest(H, &o2, NULL, 0, NULL, ev, vec);
-    double near[4];
-    int lo = 5, hi = 6;
-    for (int q = 0; q < k; q++) {
-        if (lo >= 0 && (hi >= n || o2.sigma - w[lo] < w[hi] - o2.sigma)) near[q] = w[lo--];
-        else near[q] = w[hi++];
-    }
-    for (int a = 1; a < k; a++) /* ascending */
-        for (int b = a; b > 0 && near[b] < near[b - 1]; b--) {
-            double t = near[b]; near[b] = near[b - 1]; near[b - 1] = t;
-        }
-    check_pairs(H, nv, F, ev, vec, nc, near, k);
+    check_pairs(H, nv, F, ev, vec, nc, w, k);
+    assert_true(tp_counter_get("eigs.sigma_lowered") > low0);
     assert_int_equal(tp_counter_get("eigs.calls") >= 4, 1);
 
     /* one restart is not enough for all four: the count says so */

@@ -6,7 +6,8 @@
  *     OP = P (H - sigma I)^-1 P        (mode 3, bmat "I", which "LM"),
  * whose eigenvalues nu = 1/(lambda - sigma) of largest modulus belong to the
  * eigenvalues lambda of H nearest sigma; dseupd maps them back. For sigma
- * below the spectrum these are the smallest. H includes its low-rank terms
+ * below the spectrum these are the smallest, so sigma is first lowered until
+ * H - sigma I is positive definite (factor_below_spectrum). H includes its low-rank terms
  * (the solve applies them by SMW). The deflation space is the caller's
  * vectors plus the vectors of every low-rank term marked gauge (the mode a
  * gauge term lifts is not physics); dependent vectors are dropped. The
@@ -16,16 +17,16 @@
  * vector, always in range(P) and always the same: repeated runs agree.
  *
  * Side effect. The solves use tp_hess_factor(H, -sigma, ...) on the
- * caller's H: it overwrites the caller's last factorization (LL^T first,
- * LDL^T when H - sigma I is indefinite). Refactor before solving again.
+ * caller's H: it overwrites the caller's last factorization (of H - sigma I
+ * with the lowered sigma, always definite). Refactor before solving again.
  *
  * Counters. "eigs.calls", "eigs.opx" (operator applications). The
  * factorization and the solves are counted and timed as such ("hess.factor",
  * "hess.solve", "linalg.factor", "linalg.solve"); the timer "linalg.eigs"
  * takes the remainder, so that phase timers add up to the wall time.
  *
- * Failure modes. Bad options: -TP_ERR_INPUT. H - sigma I singular (sigma is
- * an eigenvalue) or a failed solve: that error, negated. ARPACK info < 0:
+ * Failure modes. Bad options: -TP_ERR_INPUT. H - sigma I indefinite down to
+ * 1e30 |sigma|, or a failed solve: that error, negated. ARPACK info < 0:
  * -TP_ERR_NUMERIC with the code in the message. Not all k converged (max
  * iterations, or no shifts could be applied): the number converged is
  * returned and evals/evecs hold those. Non-finite results: -TP_ERR_NUMERIC.
@@ -108,23 +109,28 @@ static int apply_op(op_ctx *o, const double *x, double *y)
     return TP_OK;
 }
 
-/* Factors H - sigma I so that it can be solved: LL^T when definite (the
- * usual case, sigma below the spectrum), else LDL^T. */
-static int factor_shifted(tp_hess *H, double sigma)
+/* Factors H - sigma I, first lowering sigma below the spectrum: ARPACK
+ * returns the eigenvalues nearest sigma, which are the k smallest only when
+ * no eigenvalue lies below sigma. With sigma a tiny negative shift and H
+ * indefinite (an unstable branch, just past a bifurcation) the negative
+ * eigenvalues, farther from sigma than the small positive ones, would be
+ * missed. So while H - sigma I is not positive definite (its inertia from the
+ * factorization) sigma moves down by decades: at most 30, each one LL^T (an
+ * LDL^T where the low-rank terms need Haynsworth's count). Counted as
+ * "eigs.sigma_lowered". */
+static int factor_below_spectrum(tp_hess *H, double *sigma)
 {
+    const double s0 = *sigma;
     tp_factor_info fi;
-    int rc = tp_hess_factor(H, -sigma, TP_FACTOR_LLT, &fi);
-    if (rc) return rc;
-    if (!fi.posdef && fi.neg < 0) {
-        rc = tp_hess_factor(H, -sigma, TP_FACTOR_LDLT, &fi);
+    for (int j = 0; j <= 30; j++) {
+        int rc = tp_hess_factor(H, -*sigma, TP_FACTOR_LLT, &fi);
         if (rc) return rc;
+        if (fi.posdef) return TP_OK;
+        tp_count("eigs.sigma_lowered", 1);
+        *sigma = *sigma < 0 ? 10 * *sigma : -(fabs(*sigma) + 1e-12);
     }
-    if (!fi.posdef && fi.neg < 0) {
-        tp_error_set(TP_ERR_NUMERIC, "eigs: H - sigma I is singular at sigma = %g (zero pivot)",
-                     sigma);
-        return TP_ERR_NUMERIC;
-    }
-    return TP_OK;
+    tp_error_set(TP_ERR_NUMERIC, "eigs: H - sigma I stays indefinite from sigma = %g down to %g", s0, *sigma);
+    return TP_ERR_NUMERIC;
 }
 
 static void sort_pairs(double *d, double *Z, int m, int n, double *tmp)
@@ -217,7 +223,8 @@ static int run(tp_hess *H, const tp_eig_opts *o, const double *defl, int ndefl,
         project(w->Q, nq, n, w->resid);
     }
 
-    int rc = factor_shifted(H, o->sigma);
+    double sigma = o->sigma;
+    int rc = factor_below_spectrum(H, &sigma);
     if (rc) return -rc;
 
     op_ctx op = { H, w->Q, nq, n, w->full_in, w->full_out };
@@ -249,7 +256,7 @@ static int run(tp_hess *H, const tp_eig_opts *o, const double *defl, int ndefl,
     if (nconv <= 0) return 0;
 
     a_int ierr = 0;
-    dseupd_c(evecs ? 1 : 0, "A", w->select, w->d, evecs ? w->Z : w->V, n, o->sigma, "I", n, "LM",
+    dseupd_c(evecs ? 1 : 0, "A", w->select, w->d, evecs ? w->Z : w->V, n, sigma, "I", n, "LM",
              k, tol, w->resid, ncv, w->V, n, iparam, ipntr, w->workd, w->workl, lworkl, &ierr);
     if (ierr < 0) {
         tp_error_set(TP_ERR_NUMERIC, "eigs: ARPACK dseupd failed, info = %d", (int)ierr);
