@@ -263,6 +263,65 @@ static void test_elastica_pitchfork(void **s)
     tp_cont_free(&c);
 }
 
+/* A bifurcation exactly on a step: on the straight column the tangent is
+ * pure lambda, so with a fixed step (ds_max = ds0) the points fall at
+ * lambda0 + k ds, and lambda0 = P_cr - 4 ds puts the fourth point on P_cr
+ * (to rounding: H there has an eigenvalue of order 1e-16 EI / h, singular
+ * in practice). The continuation must step on without a non-finite number,
+ * detect the crossing on one side or the other, locate it at P_cr to the
+ * event tolerance and switch as usual. */
+static void test_bifurcation_on_a_step(void **s)
+{
+    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
+    o.ds0 = o.ds_max = 0.2;
+    double x0[40] = { 0 };
+    /* Measure the lambda advance of one step first (the arc-length metric
+     * is the implementation's): then place lambda0 so that step 4 lands on
+     * P_cr. */
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev;
+    assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+    const double dl = tp_cont_lambda(c) - 0.5;
+    tp_cont_free(&c);
+    assert_true(dl > 0.1 && dl < 0.5);
+    c = tp_cont_create(&ops, &o, x0, Pcr - 4 * dl);
+    assert_non_null(c);
+    int found = 0, landed = 0;
+    tp_event e;
+    memset(&e, 0, sizeof e);
+    for (int k = 0; k < 20 && !found; k++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_true(isfinite(pt.lam) && isfinite(pt.E) && isfinite(pt.res));
+        for (int q = 0; q < pt.nevals; q++) assert_true(isfinite(pt.evals[q]));
+        if (k == 3) {
+            assert_true(fabs(pt.lam / Pcr - 1) < 1e-14);
+            landed = 1;
+        }
+        if (ev == TP_EVENT_BIFURCATION) {
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
+            found = 1;
+        }
+    }
+    assert_true(landed && found);
+    assert_rel(e.lam, Pcr, 1e-8);
+    assert_int_equal(e.multiplicity, 1);
+    double xs[40], Es, xref[40] = { 0 };
+    const double dP = 0.01 * Pcr;
+    double Eref = e_E(xref, e.lam + dP, &el);
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_int_equal(found, TP_SWITCH_FOUND);
+    assert_true(Es < Eref);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
 /* dE/dlambda at fixed x along a branch equals the total derivative of the
  * equilibrium energy E*(lambda) (envelope theorem): checked on the stable
  * side of the fold system, u = sqrt(l - 1), where dE* / dl = -u. */
@@ -292,6 +351,7 @@ int main(void)
         cmocka_unit_test(test_fold_from_unstable),
         cmocka_unit_test(test_fold_from_stable),
         cmocka_unit_test(test_elastica_pitchfork),
+        cmocka_unit_test(test_bifurcation_on_a_step),
         cmocka_unit_test(test_envelope),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
