@@ -17,12 +17,37 @@
  *    ne = nh = 3 nt / 2, and a finite positive volume; tp_vtu_read_points on
  *    the same file with the mesh's point count succeeds and returns exactly
  *    the bits of x0 (both readers parse the one Points array).
+ *  - the resume readers (checkpoint.h), on one run directory made from the
+ *    input (below): tp_ckpt_read writes none of *ck, x, tx, warm, *summary
+ *    on error; on success the three arrays are exactly the doubles of
+ *    checkpoint.bin, all finite, the counters are >= 0, R_p, L_p, w, ds
+ *    > 0, terms a mask of the model's terms, the label a terminated
+ *    identifier, and *summary a JSON object. tp_case_json_read leaves the
+ *    case byte-for-byte unchanged on error, and what it accepts passes
+ *    fuzz_case_sane (then validate and to_json, as for the INI reader).
+ *    tp_csv_truncate leaves branch.csv unchanged (or absent) on error; on
+ *    success the file is exactly the original bytes up to and including
+ *    the (nrows + 1)-th newline (header + nrows rows), and no temporary
+ *    file is left beside it.
  * Crashes, memory errors, leaks and undefined behaviour are left to the
  * sanitizers; nothing here needs to look for them.
  *
  * The tp_case_set input is the same bytes cut at '\n': every line is one
  * --set argument, applied in order to one case, so that an INI seed is also
  * a list of "key = value" assignments.
+ *
+ * A run directory is the input cut at the line FUZZ_CKPT_SEP into
+ * checkpoint.json, checkpoint.bin, case.json and branch.csv, in that order
+ * (a separator line so that every part stays a contiguous run of bytes for
+ * libFuzzer to mutate, and removing one deletes a file or merges two). Parts
+ * past the last separator are absent files. A JSON string "#fnv" in
+ * checkpoint.json becomes the checksum of the .bin part, so that mutations
+ * of the doubles get past the checksum to the checks behind it; the seeds
+ * hold both forms. The directory is fresh under $TMPDIR (/tmp) for each
+ * input and removed after it. tp_ckpt_read gets nv from the .json when it is
+ * an integer in [1, FUZZ_CKPT_MAX_NV], else the count the .bin's length
+ * implies, else 1 (buffers stay small either way); tp_csv_truncate gets the
+ * checkpoint's nrows when it was accepted, else half the input's lines.
  *
  * FUZZ_FAIL(fmt, ...) reports a broken contract. By default it prints and
  * abort()s, which libFuzzer records as a crash with its input; the cmocka
@@ -39,8 +64,12 @@
 
 #include <cjson/cJSON.h>
 
+#include <dirent.h>
+#include <unistd.h>
+
 #include "io/case.h"
 #include "io/output.h"
+#include "run/checkpoint.h"
 
 #ifndef FUZZ_FAIL
 #define FUZZ_FAIL(...)                                     \
@@ -213,6 +242,262 @@ static inline void fuzz_vtu_one(const char *path, const uint8_t *data, size_t si
      * harness allocates at most 24 bytes per input byte. */
     long nv = fuzz_declared_points(data, size);
     fuzz_points(path, size, nv >= 1 && (size_t)nv <= size ? (int)nv : 1, NULL);
+}
+
+/* ---- The resume readers, on a run directory ---------------------------- */
+
+#define FUZZ_CKPT_SEP "\n--TPFUZZ--\n"
+#define FUZZ_CKPT_HASH "\"#fnv\""
+#define FUZZ_CKPT_MAX_NV 4096
+enum { FUZZ_CKPT_NFILES = 4 };
+static const char *const fuzz_ckpt_files[FUZZ_CKPT_NFILES] = { "checkpoint.json", "checkpoint.bin", "case.json",
+                                                               "branch.csv" };
+
+/* Bits of fuzz_ckpt_one's result: which readers accepted the directory. */
+enum { FUZZ_CKPT_OK = 1, FUZZ_CASE_OK = 2, FUZZ_CSV_OK = 4 };
+
+/* One input cut into its files: part[k] of len[k] bytes, or NULL (absent). */
+typedef struct fuzz_rundir {
+    const uint8_t *part[FUZZ_CKPT_NFILES];
+    size_t len[FUZZ_CKPT_NFILES];
+} fuzz_rundir;
+
+static inline const uint8_t *fuzz_find(const uint8_t *p, size_t n, const char *s)
+{
+    size_t ls = strlen(s);
+    for (size_t i = 0; i + ls <= n; i++)
+        if (p[i] == (uint8_t)s[0] && !memcmp(p + i, s, ls)) return p + i;
+    return NULL;
+}
+
+static inline fuzz_rundir fuzz_ckpt_split(const uint8_t *data, size_t size)
+{
+    fuzz_rundir d;
+    memset(&d, 0, sizeof d);
+    const uint8_t *p = data, *end = data + size;
+    const size_t ls = strlen(FUZZ_CKPT_SEP);
+    for (int k = 0; k < FUZZ_CKPT_NFILES && p; k++) {
+        const uint8_t *q = fuzz_find(p, (size_t)(end - p), FUZZ_CKPT_SEP);
+        d.part[k] = p;
+        d.len[k] = (size_t)((q ? q : end) - p);
+        p = q ? q + ls : NULL;
+    }
+    return d;
+}
+
+/* The checkpoint's checksum, computed here independently of the reader:
+ * FNV-1a 64 of the .bin after its 16-byte header, as 16 hex digits. */
+static inline void fuzz_ckpt_hash(const uint8_t *bin, size_t n, char hex[17])
+{
+    unsigned long long h = 1469598103934665603ull;
+    for (size_t i = 16; i < n; i++) { h ^= bin[i]; h *= 1099511628211ull; }
+    snprintf(hex, 17, "%016llx", h);
+}
+
+static inline void fuzz_write(const char *path, const void *p, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f || (n && fwrite(p, 1, n, f) != n) || fclose(f)) FUZZ_FAIL("environment: cannot write %s", path);
+}
+
+/* The file's bytes (malloc'd, *n its size), or NULL when it does not exist. */
+static inline uint8_t *fuzz_read(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    *n = 0;
+    if (!f) return NULL;
+    size_t cap = 4096;
+    uint8_t *b = malloc(cap);
+    for (size_t k; b && (k = fread(b + *n, 1, cap - *n, f)) > 0;)
+        if ((*n += k) == cap) b = realloc(b, cap *= 2);
+    if (!b || ferror(f)) FUZZ_FAIL("environment: cannot read %s", path);
+    fclose(f);
+    return b;
+}
+
+/* Writes the run directory of d into a fresh directory; dir receives its
+ * path. The "#fnv" placeholder is replaced in checkpoint.json. */
+static inline void fuzz_ckpt_dir_make(const fuzz_rundir *d, char dir[4096])
+{
+    const char *tmp = getenv("TMPDIR");
+    snprintf(dir, 4096, "%s/tubepath-fuzz-ckpt-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    if (!mkdtemp(dir)) FUZZ_FAIL("environment: cannot create %s", dir);
+    char hex[17] = "0000000000000000";
+    if (d->part[1]) fuzz_ckpt_hash(d->part[1], d->len[1], hex);
+    for (int k = 0; k < FUZZ_CKPT_NFILES; k++) {
+        if (!d->part[k]) continue;
+        char path[4200];
+        snprintf(path, sizeof path, "%s/%s", dir, fuzz_ckpt_files[k]);
+        const uint8_t *p = d->part[k];
+        size_t n = d->len[k];
+        if (k != 0 || !fuzz_find(p, n, FUZZ_CKPT_HASH)) { fuzz_write(path, p, n); continue; }
+        /* The placeholder (6 bytes) becomes "<16 hex digits>" (18). */
+        uint8_t *s = malloc(3 * n + 1), *o = s;
+        if (!s) FUZZ_FAIL("environment: out of memory");
+        for (const uint8_t *q; (q = fuzz_find(p, n, FUZZ_CKPT_HASH));) {
+            memcpy(o, p, (size_t)(q - p));
+            o += q - p;
+            o += sprintf((char *)o, "\"%s\"", hex);
+            n -= (size_t)(q - p) + 6;
+            p = q + 6;
+        }
+        memcpy(o, p, n);
+        fuzz_write(path, s, (size_t)(o - s) + n);
+        free(s);
+    }
+}
+
+/* Removes the directory and whatever the readers left in it. */
+static inline void fuzz_ckpt_dir_remove(const char *dir)
+{
+    DIR *dd = opendir(dir);
+    if (!dd) FUZZ_FAIL("environment: cannot open %s", dir);
+    for (struct dirent *e; (e = readdir(dd));) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+        char path[4400];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        if (unlink(path)) FUZZ_FAIL("environment: cannot remove %s", path);
+    }
+    closedir(dd);
+    if (rmdir(dir)) FUZZ_FAIL("environment: cannot remove %s", dir);
+}
+
+/* The vertex count a caller would pass (see the top of this file). */
+static inline int fuzz_ckpt_nv(const fuzz_rundir *d)
+{
+    cJSON *j = d->part[0] ? cJSON_ParseWithLength((const char *)d->part[0], d->len[0]) : NULL;
+    const cJSON *it = cJSON_GetObjectItem(j, "nv");
+    double v = cJSON_IsNumber(it) ? it->valuedouble : 0;
+    cJSON_Delete(j);
+    if (v >= 1 && v <= FUZZ_CKPT_MAX_NV && v == floor(v)) return (int)v;
+    size_t n = d->part[1] ? d->len[1] : 0, per = 9 * sizeof(double);
+    if (n > 16 && (n - 16) % per == 0 && (n - 16) / per <= FUZZ_CKPT_MAX_NV) return (int)((n - 16) / per);
+    return 1;
+}
+
+static inline int fuzz_ckpt_read_one(const char *dir, const fuzz_rundir *d, size_t size, long *nrows)
+{
+    const int nv = fuzz_ckpt_nv(d);
+    const size_t n = 3 * (size_t)nv;
+    /* Exact sizes, so that ASan sees an overrun; a byte pattern, so that a
+     * write on error shows. */
+    double *a[3];
+    for (int k = 0; k < 3; k++) {
+        if (!(a[k] = malloc(n * sizeof(double)))) FUZZ_FAIL("environment: out of memory");
+        memset(a[k], 0x5a, n * sizeof(double));
+    }
+    tp_ckpt ck, ck0;
+    memset(&ck, 0x5a, sizeof ck);
+    memcpy(&ck0, &ck, sizeof ck);
+    static int sentinel;
+    void *sum = &sentinel;
+    tp_error_clear();
+    int rc = tp_ckpt_read(dir, nv, &ck, a[0], a[1], a[2], &sum);
+    fuzz_check_rc("tp_ckpt_read", rc, size);
+    if (rc) {
+        if (memcmp(&ck, &ck0, sizeof ck) || sum != &sentinel)
+            FUZZ_FAIL("tp_ckpt_read failed (%d) but wrote the checkpoint or summary", rc);
+        for (int k = 0; k < 3; k++)
+            for (size_t i = 0; i < n * sizeof(double); i++)
+                if (((const uint8_t *)a[k])[i] != 0x5a) FUZZ_FAIL("tp_ckpt_read failed (%d) but wrote array %d", rc, k);
+    } else {
+        if (!d->part[1] || d->len[1] != 16 + 3 * n * sizeof(double))
+            FUZZ_FAIL("tp_ckpt_read accepted a .bin of %zu bytes for %d vertices", d->len[1], nv);
+        for (int k = 0; k < 3; k++) {
+            if (memcmp(a[k], d->part[1] + 16 + k * n * sizeof(double), n * sizeof(double)))
+                FUZZ_FAIL("tp_ckpt_read: array %d is not the file's", k);
+            for (size_t i = 0; i < n; i++)
+                if (!isfinite(a[k][i])) FUZZ_FAIL("tp_ckpt_read accepted array %d [%zu] = %g", k, i, a[k][i]);
+        }
+        if (ck.step < 0 || ck.branch < 0 || ck.nevent < 0 || ck.nfirst < 0 || ck.nrows < 0)
+            FUZZ_FAIL("tp_ckpt_read accepted negative counters (step %d branch %d nevent %d nfirst %d nrows %ld)",
+                      ck.step, ck.branch, ck.nevent, ck.nfirst, ck.nrows);
+        const double pos[4] = { ck.R_p, ck.L_p, ck.w, ck.ds }, fin[4] = { ck.lam, ck.tl, ck.last_lambda, ck.p };
+        for (int i = 0; i < 4; i++)
+            if (!(pos[i] > 0 && isfinite(pos[i])) || !isfinite(fin[i]))
+                FUZZ_FAIL("tp_ckpt_read accepted R_p %g L_p %g w %g ds %g lam %g tl %g last_lambda %g p %g", ck.R_p,
+                          ck.L_p, ck.w, ck.ds, ck.lam, ck.tl, ck.last_lambda, ck.p);
+        if (ck.terms >> TP_NTERMS) FUZZ_FAIL("tp_ckpt_read accepted terms %#x", ck.terms);
+        if (!memchr(ck.label, 0, sizeof ck.label) || !ck.label[0] || strpbrk(ck.label, ",\"\n\r"))
+            FUZZ_FAIL("tp_ckpt_read accepted a label unfit for a CSV row");
+        if (sum == &sentinel || !cJSON_IsObject((cJSON *)sum))
+            FUZZ_FAIL("tp_ckpt_read succeeded without a summary object");
+        cJSON_Delete(sum);
+        *nrows = ck.nrows;
+    }
+    for (int k = 0; k < 3; k++) free(a[k]);
+    return rc;
+}
+
+static inline int fuzz_case_json_one(const char *dir, size_t size)
+{
+    tp_case c, before;
+    tp_case_defaults(&c);
+    /* Not the defaults, so that a reader resetting the case on error shows. */
+    if (tp_case_set(&c, "geometry.L_over_R0=7.25")) FUZZ_FAIL("tp_case_set: %s", tp_error_msg());
+    snprintf(c.name, sizeof c.name, "fuzz-sentinel");
+    memcpy(&before, &c, sizeof c);
+    tp_error_clear();
+    int rc = tp_case_json_read(dir, &c);
+    fuzz_check_rc("tp_case_json_read", rc, size);
+    if (rc && memcmp(&c, &before, sizeof c)) FUZZ_FAIL("tp_case_json_read failed (%d) but changed the case", rc);
+    if (!rc) {
+        fuzz_case_sane("tp_case_json_read", &c);
+        fuzz_case_use(&c);
+    }
+    return rc;
+}
+
+static inline int fuzz_csv_one(const char *dir, const fuzz_rundir *d, size_t size, long nrows)
+{
+    char path[4200], tmp[4300];
+    snprintf(path, sizeof path, "%s/branch.csv", dir);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    const uint8_t *orig = d->part[3];
+    const size_t n0 = d->len[3];
+    tp_error_clear();
+    int rc = tp_csv_truncate(path, nrows);
+    fuzz_check_rc("tp_csv_truncate", rc, size);
+    if (!access(tmp, F_OK)) FUZZ_FAIL("tp_csv_truncate (%d) left %s", rc, tmp);
+    size_t n;
+    uint8_t *now = fuzz_read(path, &n);
+    if (!orig != !now) FUZZ_FAIL("tp_csv_truncate (%d) %s the file", rc, now ? "created" : "removed");
+    /* The expected file: all of it on error, else through newline nrows + 1. */
+    size_t keep = n0;
+    if (!rc) {
+        long lines = 0;
+        keep = 0;
+        for (size_t i = 0; orig && i < n0 && !keep; i++)
+            if (orig[i] == '\n' && lines++ == nrows) keep = i + 1;
+        if (!keep) FUZZ_FAIL("tp_csv_truncate kept %ld rows of a file without them", nrows);
+    }
+    if (now && (n != keep || memcmp(now, orig, keep)))
+        FUZZ_FAIL("tp_csv_truncate (%d, %ld rows) left %zu bytes, expected the first %zu of %zu", rc, nrows, n,
+                  keep, n0);
+    free(now);
+    return rc;
+}
+
+/* The three resume readers on the run directory the input encodes, in the
+ * order `tubepath run --resume` calls them. Returns the FUZZ_*_OK bits of
+ * the readers that accepted it. */
+static inline int fuzz_ckpt_one(const uint8_t *data, size_t size)
+{
+    fuzz_rundir d = fuzz_ckpt_split(data, size);
+    char dir[4096];
+    fuzz_ckpt_dir_make(&d, dir);
+    long nrows = -1;
+    int ok = 0;
+    if (!fuzz_ckpt_read_one(dir, &d, size, &nrows)) ok |= FUZZ_CKPT_OK;
+    if (!fuzz_case_json_one(dir, size)) ok |= FUZZ_CASE_OK;
+    if (nrows < 0) {
+        nrows = 0;
+        for (size_t i = 0; i < d.len[3]; i++) nrows += d.part[3][i] == '\n';
+        nrows /= 2;
+    }
+    if (!fuzz_csv_one(dir, &d, size, nrows)) ok |= FUZZ_CSV_OK;
+    fuzz_ckpt_dir_remove(dir);
+    return ok;
 }
 
 #endif

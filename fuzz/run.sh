@@ -1,17 +1,25 @@
 #!/bin/sh
 # fuzz/run.sh [SECONDS] - builds the libFuzzer targets for every file
-# tubepath reads (fuzz_case: case files and --set; fuzz_vtu: VTU states) and
-# runs each for SECONDS (default 60), both at once.
+# tubepath reads (fuzz_case: case files and --set; fuzz_vtu: VTU states;
+# fuzz_ckpt: the run directory of --resume, i.e. checkpoint.json/.bin,
+# case.json and branch.csv) and runs each for SECONDS (default 60), all at
+# once: the wall time is SECONDS whatever the number of cores (on two, the
+# three share them).
 #
 # The library sources the readers need are compiled here, into build/fuzz/,
 # with the same sanitizers as the targets (address, undefined, and fuzzer
 # coverage): a sanitizer only sees code it instrumented. Nothing of the
 # normal build is touched. The targets link against nothing but inih, cJSON
-# and libm (checked with nm: core, io and mesh need no other module).
+# and libm (checked with nm: core, io, mesh and the resume readers of
+# src/run/resume_read.c need no other module).
 #
 # Seeds: fuzz/corpus_<kind>/, plus cases/ and tests/cases_bad/ for the case
 # parser. Inputs the fuzzer finds interesting go to build/fuzz/corpus_<target>/
 # (kept between runs, never committed), so the seed directories stay small.
+# Temporary files (fuzz_ckpt's run directories, the memfd fallback) go to a
+# directory on /dev/shm when there is one, removed at exit: the resume
+# readers fsync their rewrite of branch.csv, which on a disk costs
+# milliseconds an input.
 # Every crash, leak, timeout or out-of-memory input is copied to
 # fuzz/crashes/<target>-<sha1> (replayed by tests/test_fuzz_regress.c) and
 # the script exits 1. Exit 2: no clang/libFuzzer, or the build failed.
@@ -37,11 +45,11 @@ CFLAGS="-std=c11 -O1 -g -fno-omit-frame-pointer -Wall -Wextra -Wshadow -Wno-unus
 # -fno-sanitize-recover: UBSan's report must end the run, or libFuzzer keeps
 # no input for it.
 SAN="-fsanitize=address,undefined -fno-sanitize-recover=all"
-LIB_SRC="src/core/core.c $(ls src/io/*.c) src/mesh/mesh.c src/mesh/topology.c"
+LIB_SRC="src/core/core.c $(ls src/io/*.c) src/mesh/mesh.c src/mesh/topology.c src/run/resume_read.c"
 LIBS="-linih -lcjson -lm"
-TARGETS="fuzz_case fuzz_vtu"
+TARGETS="fuzz_case fuzz_vtu fuzz_ckpt"
 
-mkdir -p "$OUT/obj" "$OUT/tmp"
+mkdir -p "$OUT/obj"
 objs=""
 for src in $LIB_SRC; do
     obj="$OUT/obj/$(echo "${src%.c}" | tr / _).o"
@@ -58,7 +66,10 @@ done
 # are exactly where leaks hide.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
-export TMPDIR="$PWD/$OUT/tmp"
+TMPDIR=$(mktemp -d /dev/shm/tubepath-fuzz.XXXXXX 2>/dev/null) || { TMPDIR="$PWD/$OUT/tmp"; mkdir -p "$TMPDIR"; }
+export TMPDIR
+# A sanitizer's kill leaves a target's directory behind; this removes it.
+trap 'rm -rf "${TMPDIR:?}"' EXIT
 
 pids=""
 for t in $TARGETS; do
@@ -94,7 +105,6 @@ for t in $TARGETS; do
         found=1
     done
 done
-rm -rf "${OUT:?}/tmp"
 if [ "$found" -ne 0 ]; then
     echo "fuzz/run.sh: findings kept in fuzz/crashes/ (see the logs for stacks)" >&2
     exit 1

@@ -13,7 +13,8 @@
  * those of an uninterrupted run.
  *
  * Failure modes: a missing, truncated or mismatched file is TP_ERR_INPUT
- * with the file named; I/O errors TP_ERR_IO.
+ * with the file named; I/O errors TP_ERR_IO. The readers (resume_read.c,
+ * fuzzed by fuzz/fuzz_ckpt.c) change none of their outputs on error.
  */
 #ifndef TP_CHECKPOINT_H
 #define TP_CHECKPOINT_H
@@ -32,13 +33,22 @@ typedef struct tp_ckpt {
 
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm);
 /* Reads the pair; *summary receives the saved summary (a cJSON object the
- * caller owns). */
+ * caller owns). Accepts only a pair whose scalars mean what they say
+ * (counters integers >= 0, R_p, L_p, w, ds > 0, terms a mask of the model's
+ * terms, a label of [A-Za-z0-9_.-]) and whose 9 nv doubles are all finite;
+ * nv < 1 is TP_ERR_INTERNAL. */
+/* FNV-1a over the three arrays of checkpoint.bin (nbytes each): ties a
+ * .bin to its .json (resume_read.c; the writer uses it too). */
+unsigned long long tp_ckpt_hash(const void *const part[3], size_t nbytes);
 int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, double *warm, void **summary);
 /* Writes DIR/case.json (every key's value) at the start of a run, and reads
- * it back for a resume. */
+ * it back for a resume: defaults, then every key as a --set assignment,
+ * committed to *c only when all of them were accepted. */
 int tp_case_json_write(tp_run *r);
 int tp_case_json_read(const char *dir, tp_case *c);
-/* Keeps the header and the first nrows rows of a CSV file (atomically). */
+/* Keeps the header and the first nrows rows of a CSV file (atomically): the
+ * bytes up to and including its (nrows + 1)-th newline. A file with fewer
+ * lines is TP_ERR_INPUT and stays as it was. */
 int tp_csv_truncate(const char *path, long nrows);
 
 /* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row. */
