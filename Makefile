@@ -53,6 +53,7 @@ $(BUILD)/tests/%: tests/%.c $(wildcard tests/*.h) $(wildcard fuzz/*.h) $(BUILD)/
 unit-test: $(TESTS) $(BUILD)/tubepath
 	@set -e; for t in $(TESTS); do echo "== $$t"; OMP_NUM_THREADS=2 OMP_WAIT_POLICY=passive OPENBLAS_NUM_THREADS=1 TP_BIN=$(BUILD)/tubepath $$t; done
 	@if [ -z "$$TP_ASAN" ] && [ -x tests/test_tools.sh ]; then echo "== tests/test_tools.sh"; TP_BIN=$(BUILD)/tubepath tests/test_tools.sh; fi
+	@if [ -z "$$TP_ASAN" ] && [ -x tests/test_accuracy.sh ]; then echo "== tests/test_accuracy.sh"; TP_BIN=$(BUILD)/tubepath tests/test_accuracy.sh; fi
 
 # The same tests, rebuilt with AddressSanitizer and UBSan in a separate tree.
 asan-test:
