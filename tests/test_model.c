@@ -503,6 +503,52 @@ static void test_colouring(void **s)
 
 /* Counters declared at creation (zero for every term), counted per call of
  * active terms only; timers recorded. */
+/* Phases: increments between boundaries accumulate per name (a phase
+ * entered twice sums both visits), a counter registered mid-phase counts
+ * from zero, the phases' values add up to the totals since the first
+ * boundary, and tp_phase_enter returns the phase it left. */
+static void test_phases(void **s)
+{
+    (void)s;
+    tp_counters_reset();
+    tp_phases_reset();
+    tp_count("ph.a", 5);                       /* before any phase: not counted */
+    assert_null(tp_phase_enter("one"));
+    tp_count("ph.a", 2);
+    const char *prev = tp_phase_enter("two");
+    assert_string_equal(prev, "one");
+    tp_count("ph.a", 3);
+    tp_count("ph.b", 7);                       /* registered mid-phase */
+    tp_time_add("ph.t", 0.25);
+    assert_string_equal(tp_phase_enter(prev), "two");
+    tp_count("ph.a", 4);
+    tp_phase_enter(NULL);
+    tp_count("ph.a", 100);                     /* after the last: not counted */
+    assert_int_equal(tp_phases_n(), 2);
+    int ia = -1, ib = -1, it = -1;
+    for (int i = 0; i < tp_counters_n(); i++) {
+        int timer;
+        double v;
+        const char *n = tp_counter_name(i, &timer, &v);
+        if (!strcmp(n, "ph.a")) ia = i;
+        if (!strcmp(n, "ph.b")) ib = i;
+        if (!strcmp(n, "ph.t")) it = i;
+    }
+    int e1, e2;
+    double w1, w2;
+    assert_string_equal(tp_phase_info(0, &w1, &e1), "one");
+    assert_string_equal(tp_phase_info(1, &w2, &e2), "two");
+    assert_int_equal(e1, 2);
+    assert_int_equal(e2, 1);
+    assert_true(w1 >= 0 && w2 >= 0);
+    assert_true(tp_phase_value(0, ia) == 6 && tp_phase_value(1, ia) == 3);
+    assert_true(tp_phase_value(0, ib) == 0 && tp_phase_value(1, ib) == 7);
+    assert_true(tp_phase_value(1, it) == 0.25 && tp_phase_value(0, it) == 0);
+    assert_true(tp_phase_value(0, ia) + tp_phase_value(1, ia) == tp_counter_get("ph.a") - 105);
+    tp_phases_reset();
+    tp_counters_reset();
+}
+
 static void test_counters(void **s)
 {
     (void)s;
@@ -722,6 +768,7 @@ int main(void)
         cmocka_unit_test(test_determinism),
         cmocka_unit_test(test_colouring),
         cmocka_unit_test(test_counters),
+        cmocka_unit_test(test_phases),
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_stretch_moduli),
         cmocka_unit_test(test_bend_modulus),

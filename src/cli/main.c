@@ -1,6 +1,6 @@
 /* main.c - the tubepath program: subcommand dispatch and argument parsing.
  *
- *   tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]
+ *   tubepath run CASE.ini [--set section.key=value]... [--force] [--profile] [--quiet|--verbose]
  *   tubepath run --resume RUN_DIR          (continue a bending run from its checkpoint)
  *   tubepath help keys [--markdown]
  *   tubepath theory [options]        (see tubepath theory --help)
@@ -27,12 +27,15 @@ static void usage(FILE *f)
     fprintf(f,
             "tubepath %s - path following for pressurized tubes under bending\n\n"
             "usage:\n"
-            "  tubepath run CASE.ini [--set section.key=value]... [--force] [--quiet|--verbose]\n"
+            "  tubepath run CASE.ini [--set section.key=value]... [--force] [--profile] [--quiet|--verbose]\n"
             "  tubepath run --resume RUN_DIR      continue an interrupted bending run from its checkpoint\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
             "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
             "  tubepath version\n\n"
+            "run options: --force moves an existing run directory aside; --profile adds every counter and\n"
+            "timer of each phase (set-up, pressure ramp, each branch, event location, branch switching) to\n"
+            "the end-of-run report (summary.json has them always); --quiet, --verbose.\n\n"
             "exit status: 0 done, 1 run failed (reason printed), 2 bad input\n",
             TP_VERSION);
 }
@@ -53,6 +56,7 @@ static int cmd_run(int argc, char **argv)
             sets[nsets++] = argv[++i];
         } else if (!strncmp(a, "--set=", 6)) sets[nsets++] = a + 6;
         else if (!strcmp(a, "--force")) fl.force = 1;
+        else if (!strcmp(a, "--profile")) fl.profile = 1;
         else if (!strcmp(a, "--resume")) {
             if (i + 1 >= argc) { fprintf(stderr, "tubepath run: --resume needs a run directory\n"); free(sets); return 2; }
             resume = argv[++i];

@@ -59,6 +59,22 @@ void tp_counters_print(FILE *f);
 int tp_counters_n(void);
 const char *tp_counter_name(int i, int *is_timer, double *value);
 
+/* Phases (phase.c): tp_phase_enter(name) closes the current phase and
+ * opens `name` (NULL: none), returning the previous phase's name (or NULL)
+ * so that a caller can return to it; the counters' and timers' increments
+ * and the wall time between boundaries accumulate per name. tp_phase_info
+ * and tp_phase_value (registry index i as in tp_counter_name) read them,
+ * the open phase up to now; tp_phases_print writes one line per phase
+ * (wall, share, factorizations, Newton and corrector iterations,
+ * eigen-solves, CG iterations) and, with detail, every nonzero counter and
+ * timer of each. Serial code only, like the counters. */
+const char *tp_phase_enter(const char *name);
+void tp_phases_reset(void);
+int tp_phases_n(void);
+const char *tp_phase_info(int p, double *wall, int *entries);
+double tp_phase_value(int p, int i);
+void tp_phases_print(FILE *f, int detail);
+
 /* Writes text produced by `fill` to path atomically: path.tmp, fsync, rename.
  * Readers never see a half file. */
 int tp_write_atomic(const char *path, int (*fill)(FILE *f, void *ctx), void *ctx);

@@ -199,8 +199,8 @@ static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
 /* Handles an event detected by the last step: locate, describe, export,
  * and (for an instability) switch. On a switch, *xs receives the new state
  * at *lam_s and *switched = 1. */
-static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, double *lam_prev_lambda,
-                        double *xs, double *lam_s, int *switched, const char **why_stop)
+static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, double *lam_prev_lambda,
+                      double *xs, double *lam_s, int *switched, const char **why_stop)
 {
     tp_run *r = b->r;
     const int n = 3 * r->mesh->nv;
@@ -278,6 +278,7 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
         }
         int found = 0;
         double Es = 0;
+        tp_phase_enter("branch switching");
         t0 = tp_wtime();
         rc = tp_cont_switch(&b->ops, &b->co, &ev, dl, r->cs.switch_amp * r->mesh->edge_mean, tp_tube_relax, xref,
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
@@ -368,6 +369,18 @@ static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, 
     tp_log(1, "tubepath: event %d classified: %s\n", id, cls);
     tp_event_clear(&ev);
     return write_events(b);
+}
+
+/* An event: located, described, switched from (event_body), accounted as
+ * the phases "event location" and "branch switching"; then back to the
+ * branch's phase. */
+static int handle_event(bend *b, tp_cont *c, int kind, int branch, int *nfirst, double *lam_prev_lambda,
+                        double *xs, double *lam_s, int *switched, const char **why_stop)
+{
+    const char *prev = tp_phase_enter("event location");
+    int rc = event_body(b, c, kind, branch, nfirst, lam_prev_lambda, xs, lam_s, switched, why_stop);
+    tp_phase_enter(prev);
+    return rc;
 }
 
 /* Progress: on a terminal one line rewritten in place (step, theta, K_hat,
@@ -522,6 +535,9 @@ int tp_scene_bend(tp_run *r)
     char label[32] = "fundamental";
     if (r->resume) snprintf(label, sizeof label, "%s", ck.label);
     while (!rc && !why_stop) {
+        char phase[48];
+        snprintf(phase, sizeof phase, "branch %s", label);
+        tp_phase_enter(phase);
         tp_cont *c = tp_cont_create(&b.ops, &b.co, x_start, lam0);
         if (!c) { rc = TP_ERR_NOMEM; break; }
         tp_cont_point pt;

@@ -131,6 +131,7 @@ static int ramp_arclength(ramp_t *rp)
 
 int tp_ramp_pressure(tp_run *r)
 {
+    tp_phase_enter("pressure ramp");
     const tp_case *c = &r->cs;
     tp_model_params *par = tp_model_params_of(r->model);
     if (c->hands_on && c->hands_protocol == TP_HANDS_DURING_RAMP) par->terms |= TP_TERM_BIT(TP_TERM_HANDS);

@@ -217,6 +217,29 @@ static void add_counters(cJSON *o)
     }
 }
 
+/* "phases": per phase its entries, wall time and nonzero increments of
+ * every counter and timer (core.h), in the order the phases began. */
+static void add_phases(cJSON *o)
+{
+    cJSON *ph = cJSON_AddArrayToObject(o, "phases");
+    for (int p = 0; p < tp_phases_n(); p++) {
+        double w;
+        int e;
+        cJSON *j = cJSON_CreateObject();
+        cJSON_AddStringToObject(j, "name", tp_phase_info(p, &w, &e));
+        cJSON_AddNumberToObject(j, "entries", e);
+        cJSON_AddNumberToObject(j, "wall_seconds", w);
+        cJSON *cn = cJSON_AddObjectToObject(j, "counters"), *tm = cJSON_AddObjectToObject(j, "timers");
+        for (int i = 0; i < tp_counters_n(); i++) {
+            int is_timer;
+            double v, d = tp_phase_value(p, i);
+            const char *name = tp_counter_name(i, &is_timer, &v);
+            if (d != 0) cJSON_AddNumberToObject(is_timer ? tm : cn, name, d);
+        }
+        cJSON_AddItemToArray(ph, j);
+    }
+}
+
 /* The model's parameters at the end of the run, in internal units: with
  * reference.vtu and state_final.vtu they let anyone recompute the energy of
  * the final state (tools/energy_from_files.py). */
@@ -253,6 +276,7 @@ static int run_body(tp_run *r_)
     r.warnings = cJSON_AddArrayToObject(r.summary, "warnings");
     cJSON_AddNumberToObject(r.summary, "threads", omp_get_max_threads());
 
+    tp_phase_enter("setup");
     if (!r.resume) rc = tp_case_json_write(&r);
     if (!rc) rc = tp_run_setup(&r);
     if (!rc && !r.resume) {
@@ -274,6 +298,7 @@ static int run_body(tp_run *r_)
         }
     }
     add_model_params(&r);
+    tp_phase_enter(NULL);
     const double wall = tp_wtime() - r.t_start;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
@@ -287,8 +312,13 @@ static int run_body(tp_run *r_)
         tp_log(0, "tubepath: run failed: %s\n", tp_error_msg());
     }
     add_counters(r.summary);
+    add_phases(r.summary);
     tp_log(1, "\n");
-    if (tp_log_level >= 1) tp_counters_print(stderr);
+    if (tp_log_level >= 1) {
+        tp_counters_print(stderr);
+        fputc('\n', stderr);
+        tp_phases_print(stderr, r.flags.profile);
+    }
     char p[1200];
     int wrc = TP_OK;
     char *js = cJSON_Print(r.summary);

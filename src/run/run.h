@@ -30,6 +30,7 @@
 
 typedef struct tp_run_flags {
     int force;    /* move an existing run directory aside */
+    int profile;  /* print every counter and timer of each phase */
 } tp_run_flags;
 
 typedef struct tp_run {
