@@ -1,6 +1,8 @@
 /* test_cont.c - the continuation code (src/cont) on small analytic systems
  * with known answers:
- *  - a fold with a closed-form limit point, passed in both directions;
+ *  - a fold with a closed-form limit point, passed in both directions, and
+ *    a branch started exactly on it (H singular: the bordered system solved
+ *    whole);
  *  - a supercritical pitchfork: a discrete elastica (clamped-free column of
  *    N links under an axial end load P), whose critical load has a closed
  *    form for every N and tends to pi^2 EI / (4 Lc^2) = pi^2 EI / L^2 for
@@ -72,10 +74,34 @@ static int d_eigs(void *ctx, const double *x, double l, int k, const double *war
     }
     return k;
 }
+/* The bordered system solved whole, by dense LU with partial pivoting. */
+static int d_bsolve(void *ctx, const double *x, double l, const double *col, const double *row, double dd,
+                    const double *rhs, double rhs_l, double *y, double *yl)
+{
+    dense *d = ctx;
+    const int n = d->n, m = n + 1;
+    double Hm[64 * 64], B[65 * 65], r[65];
+    lapack_int ipiv[65];
+    d->H(x, l, Hm, d->p);
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) B[i * m + j] = Hm[i * n + j];
+        B[i * m + n] = col[i];
+        B[n * m + i] = row[i];
+        r[i] = rhs[i];
+    }
+    B[n * m + n] = dd;
+    r[n] = rhs_l;
+    if (LAPACKE_dgesv(LAPACK_ROW_MAJOR, m, 1, B, m, ipiv, r, 1)) return TP_ERR_NUMERIC;
+    memcpy(y, r, sizeof(double) * n);
+    *yl = r[n];
+    tp_count("test.bsolve", 1);
+    return 0;
+}
 static tp_cont_ops dense_ops(dense *d)
 {
     tp_cont_ops o = { .n = d->n, .nnode = d->n, .ctx = d, .energy = d_energy, .gradient = d_grad,
-                      .dgrad_dlam = d_gl, .dE_dlam = d_El, .factor = d_factor, .solve = d_solve, .eigs = d_eigs };
+                      .dgrad_dlam = d_gl, .dE_dlam = d_El, .factor = d_factor, .solve = d_solve, .eigs = d_eigs,
+                      .bsolve = d_bsolve };
     return o;
 }
 static tp_cont_opts base_opts(void)
@@ -145,6 +171,44 @@ static void run_fold(double u0, int dir)
 }
 static void test_fold_from_unstable(void **s) { run_fold(-1.0, -1); }
 static void test_fold_from_stable(void **s) { run_fold(1.0, -1); }
+
+/* Starting exactly on the fold (u = 0, l = 1, det H = 0 exactly): bordering
+ * on H fails (H^-1 g_l ~ 1e16), the tangent comes from the bordered system
+ * solved whole: (1, 0.3, 0)/norm, pure u. Both orientations step off onto
+ * the two halves of the branch, every point on u^2 = l - 1. */
+static void test_start_on_the_fold(void **s)
+{
+    for (int dir = -1; dir <= 1; dir += 2) {
+        dense d = { .n = 2, .E = f_E, .g = f_g, .gl = f_gl, .El = f_El, .H = f_H };
+        tp_cont_ops ops = dense_ops(&d);
+        tp_cont_opts o = base_opts();
+        o.direction = dir;
+        double x0[2] = { 0, 0 };
+        tp_cont *c = tp_cont_create(&ops, &o, x0, 1.0);
+        assert_non_null(c);
+        long b0 = tp_counter_get("cont.bordered_tangent");
+        tp_cont_point pt;
+        assert_int_equal(tp_cont_describe(c, &pt), TP_OK);
+        assert_true(tp_counter_get("cont.bordered_tangent") > b0);
+        assert_true(fabs(pt.tl) < 1e-12); /* the fold's tangent has no lambda part */
+        int ev;
+        tp_reason why;
+        double u_first = 0;
+        for (int k = 0; k < 10; k++) {
+            assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+            assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+            const double *x = tp_cont_x(c);
+            assert_true(isfinite(x[0]) && isfinite(x[1]) && isfinite(pt.lam));
+            assert_close(x[0] * x[0], tp_cont_lambda(c) - 1, 1e-9);
+            assert_close(x[1], 0.3 * x[0], 1e-9);
+            if (k == 0) u_first = x[0];
+        }
+        assert_true(fabs(u_first) > 1e-3);
+        assert_true(tp_cont_x(c)[0] * u_first > 0); /* kept going the way it set off */
+        assert_true(tp_cont_lambda(c) > 1.1);
+        tp_cont_free(&c);
+    }
+}
 
 /* ---- discrete elastica -------------------------------------------------
  * Links i = 1..N of length h = Lc / N at angles phi_i, phi_0 = 0 (clamp):
@@ -350,6 +414,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_fold_from_unstable),
         cmocka_unit_test(test_fold_from_stable),
+        cmocka_unit_test(test_start_on_the_fold),
         cmocka_unit_test(test_elastica_pitchfork),
         cmocka_unit_test(test_bifurcation_on_a_step),
         cmocka_unit_test(test_envelope),

@@ -602,6 +602,61 @@ static void test_failures(void **state)
     tp_hess_free(&H);
 }
 
+/* The bordered system solved whole (bordered.c) against a dense LU of the
+ * same (n+1) x (n+1) matrix on the free coordinates, with a low-rank term:
+ * once with H regular, once with H + shift I exactly singular (shift = minus
+ * an eigenvalue: the case of a fold), where the bordered matrix is regular.
+ * Both agree to the conditioning of the bordered matrix (cond < 1e4 here):
+ * 1e-9 relative. */
+static void test_bordered_solve(void **state)
+{
+    (void)state;
+    strip s;
+    strip_build(&s);
+    int nv = s.m.nv, N = 3 * nv, n = N - 3;
+    tp_hess *H = tp_hess_create(&s.m, 5, 2);
+    fill_random(H, nv, 41, 0.3);
+    double u0[3 * ROWS * COLS];
+    random_vec(u0, N, 43);
+    tp_hess_add_lowrank(H, u0, 0.7, 0);
+    lowrank lr[1] = { { u0, 0.7 } };
+    double *F0 = dense_free(H, nv, 0, lr, 1), w[3 * ROWS * COLS];
+    dense_eig(F0, n, w, NULL);
+    double col[3 * ROWS * COLS], row[3 * ROWS * COLS], rhs[3 * ROWS * COLS], x[3 * ROWS * COLS];
+    random_vec(col, N, 45);
+    random_vec(row, N, 47);
+    random_vec(rhs, N, 49);
+    const double shifts[2] = { 0.1, -w[2] };
+    for (int t = 0; t < 2; t++) {
+        double *F = dense_free(H, nv, shifts[t], lr, 1);
+        int m = n + 1, fv = tp_hess_fixed_vertex(H), *map = malloc(sizeof(int) * n);
+        for (int v = 0, k = 0; v < nv; v++)
+            if (v != fv)
+                for (int a = 0; a < 3; a++) map[k++] = 3 * v + a;
+        double *B = calloc((size_t)m * m, sizeof *B), *r = calloc((size_t)m, sizeof *r);
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) B[i * m + j] = F[i * n + j];
+            B[i * m + n] = col[map[i]];
+            B[n * m + i] = row[map[i]];
+            r[i] = rhs[map[i]];
+        }
+        B[n * m + n] = 0.3;
+        r[n] = 0.7;
+        lapack_int *ipiv = malloc(sizeof *ipiv * (size_t)m);
+        assert_int_equal(LAPACKE_dgesv(LAPACK_ROW_MAJOR, m, 1, B, m, ipiv, r, 1), 0);
+        double xl;
+        assert_int_equal(tp_hess_bordered_solve(H, shifts[t], col, row, 0.3, rhs, 0.7, x, &xl), TP_OK);
+        double scale = fabs(r[n]);
+        for (int i = 0; i < n; i++) scale = fmax(scale, fabs(r[i]));
+        for (int i = 0; i < n; i++) assert_close(x[map[i]], r[i], 1e-9 * scale);
+        assert_close(xl, r[n], 1e-9 * scale);
+        for (int a = 0; a < 3; a++) assert_true(x[3 * fv + a] == 0);
+        free(F); free(map); free(B); free(r); free(ipiv);
+    }
+    free(F0);
+    tp_hess_free(&H);
+}
+
 static void test_eigs(void **state)
 {
     (void)state;
@@ -805,6 +860,7 @@ int main(void)
         cmocka_unit_test(test_inertia_lowrank),
         cmocka_unit_test(test_gauge_nearsingular),
         cmocka_unit_test(test_failures),
+        cmocka_unit_test(test_bordered_solve),
         cmocka_unit_test(test_eigs),
         cmocka_unit_test(test_eigs_gauge),
         cmocka_unit_test(test_matrix_market),

@@ -10,6 +10,7 @@
 #include "cont/cont_internal.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -25,23 +26,70 @@ double tpc_rms(const tp_cont *c, const double *v)
     return sqrt(tpc_dot(v, v, c->n) / c->ops.nnode);
 }
 
+/* The tangent from the bordered system solved whole: [H, g_l; w txo^T,
+ * tlo] [z; zl] = [0; 1], normalised. Its first row says (z, zl) is in the
+ * kernel of [H g_l]; the second that it points along (txo, tlo). Without a
+ * previous tangent the border row is a fixed pseudo-random vector (any row
+ * not orthogonal to the kernel will do) and dir orients lambda. */
+static int tangent_bordered(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
+                            double *tl)
+{
+    const int n = c->n;
+    double *row = c->a, *zero = c->xk, zl;
+    uint64_t st = 0x2545f4914f6cdd1dull;
+    for (int i = 0; i < n; i++) {
+        if (txo) row[i] = c->w * txo[i];
+        else {
+            st ^= st << 13; st ^= st >> 7; st ^= st << 17;
+            row[i] = ((double)(st >> 11) / 9007199254740992.0 - 0.5) / sqrt((double)n);
+        }
+        zero[i] = 0;
+    }
+    int rc = c->ops.bsolve(c->ops.ctx, x, lam, c->dg, row, txo ? tlo : 0.5, zero, 1.0, c->b, &zl);
+    if (rc) return rc;
+    tp_count("cont.bordered_tangent", 1);
+    double nrm = sqrt(c->w * tpc_dot(c->b, c->b, n) + zl * zl);
+    if (!(nrm > 0) || !isfinite(nrm)) {
+        tp_error_set(TP_ERR_NUMERIC, "continuation: degenerate bordered tangent at lambda = %.10g", lam);
+        return TP_ERR_NUMERIC;
+    }
+    for (int i = 0; i < n; i++) tx[i] = c->b[i] / nrm;
+    *tl = zl / nrm;
+    double orient = txo ? c->w * tpc_dot(tx, txo, n) + *tl * tlo : *tl * c->o.direction;
+    if (orient < 0) {
+        for (int i = 0; i < n; i++) tx[i] = -tx[i];
+        *tl = -*tl;
+    }
+    return TP_OK;
+}
+
 /* Unit tangent at (x, lam), using the factorization just made there:
  * H b = g_lam, t = (-b, 1)/norm, oriented along (txo, tlo) if given, else
- * with sign(tl) = dir. Sets c->w on the first call. */
+ * with sign(tl) = dir. Sets c->w on the first call. Where that fails (H
+ * singular: a failed or non-finite solve, or tl below 1e-8, which is
+ * H^-1 g_l of size 1e8 beyond the first step's scale) the bordered system is
+ * solved whole (tangent_bordered) when the problem offers it. */
 int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
                 double *tl)
 {
     const int n = c->n;
     int rc = c->ops.dgrad_dlam(c->ops.ctx, x, lam, c->dg);
-    if (!rc) rc = c->ops.solve(c->ops.ctx, c->dg, c->b);
     if (rc) return rc;
-    double bb = tpc_dot(c->b, c->b, n);
+    rc = c->ops.solve(c->ops.ctx, c->dg, c->b);
+    double bb = rc ? INFINITY : tpc_dot(c->b, c->b, n);
+    const int first = c->w <= 0;
+    if (first && isfinite(bb)) c->w = bb > 1e-300 ? 1.0 / bb : 1.0 / c->ops.nnode;
+    const double nrm = isfinite(bb) ? sqrt(c->w * bb + 1.0) : INFINITY;
+    if (!(1.0 / nrm >= 1e-8) && c->ops.bsolve) {
+        if (first && !(c->w > 0)) c->w = 1.0 / c->ops.nnode; /* no scale from a singular start */
+        tp_error_clear();
+        return tangent_bordered(c, x, lam, txo, tlo, tx, tl);
+    }
+    if (rc) return rc;
     if (!isfinite(bb)) {
         tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite tangent at lambda = %.10g", lam);
         return TP_ERR_NUMERIC;
     }
-    if (c->w <= 0) c->w = bb > 1e-300 ? 1.0 / bb : 1.0 / c->ops.nnode;
-    double nrm = sqrt(c->w * bb + 1.0);
     for (int i = 0; i < n; i++) tx[i] = -c->b[i] / nrm;
     *tl = 1.0 / nrm;
     double orient = txo ? c->w * tpc_dot(tx, txo, n) + *tl * tlo : *tl * c->o.direction;
@@ -113,19 +161,35 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         memcpy(xk, x, sizeof(double) * n);
         lk = l;
         if ((rc = c->ops.dgrad_dlam(c->ops.ctx, x, l, c->dg)) != TP_OK) return rc;
-        if ((rc = c->ops.solve(c->ops.ctx, g, a)) != TP_OK) return rc;
-        if ((rc = c->ops.solve(c->ops.ctx, c->dg, b)) != TP_OK) return rc;
         double N = 0;
         for (int i = 0; i < n; i++) N += tx0[i] * (x[i] - xp[i]);
         N = w * N + tl0 * (l - lp);
-        double den = tl0 - w * tpc_dot(tx0, b, n);
-        if (!isfinite(den) || fabs(den) < 1e-300) return TP_OK;
-        double dl = (-N + w * tpc_dot(tx0, a, n)) / den;
+        /* Bordering: H a = g, H b = g_l, then the Schur complement. */
+        int brc = c->ops.solve(c->ops.ctx, g, a);
+        if (!brc) brc = c->ops.solve(c->ops.ctx, c->dg, b);
+        double den = brc ? NAN : tl0 - w * tpc_dot(tx0, b, n);
+        double dl = brc ? NAN : (-N + w * tpc_dot(tx0, a, n)) / den;
         double ss = 0;
-        for (int i = 0; i < n; i++) {
-            double d = -a[i] - b[i] * dl;
-            x[i] += d;
-            ss += d * d;
+        if (isfinite(dl) && fabs(den) >= 1e-300) {
+            for (int i = 0; i < n; i++) {
+                double d = -a[i] - b[i] * dl;
+                x[i] += d;
+                ss += d * d;
+            }
+        } else if (c->ops.bsolve) {
+            /* H singular here: [H g_l; w tx0^T tl0] [dx; dl] = [-g; -N]. */
+            tp_error_clear();
+            for (int i = 0; i < n; i++) { a[i] = -g[i]; b[i] = w * tx0[i]; }
+            /* g is free until the next iteration recomputes it */
+            if ((rc = c->ops.bsolve(c->ops.ctx, x, l, c->dg, b, tl0, a, -N, g, &dl)) != TP_OK) return rc;
+            tp_count("cont.bordered_corrector", 1);
+            for (int i = 0; i < n; i++) {
+                x[i] += g[i];
+                ss += g[i] * g[i];
+            }
+        } else {
+            if (brc) tp_error_clear();
+            return TP_OK; /* rejected: the step is cut */
         }
         l += dl;
         step = sqrt(ss / c->ops.nnode) + fabs(dl);
@@ -264,6 +328,9 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             rc = tpc_describe_at(c, c->xn, ln, &np);
             if (rc == TP_ERR_NUMERIC) { ok = 0; tp_error_clear(); }
             else if (rc) return rc;
+            /* Unknown inertia (a zero pivot: the point sits on a singular H
+             * to working precision) would hide or invent an event: cut. */
+            if (ok && np.neg < 0) { ok = 0; tp_count("cont.rejected_inertia", 1); }
         }
         if (ok) {
             rc = tpc_tangent(c, c->xn, ln, c->tx, c->tl, c->txn, &tln);

@@ -60,6 +60,15 @@ typedef struct tp_cont_ops {
      * converged or a negative error. Optional (NULL: no eigenvalues). */
     int (*eigs)(void *ctx, const double *x, double lam, int k, const double *warm, double *evals,
                 double *evecs);
+    /* The bordered system [H(x, lam), col; row^T, d] [y; yl] = [rhs; rhs_l]
+     * solved whole (H assembled at (x, lam), with the factor's shift), valid
+     * where H is singular. Optional (NULL: no fallback). The continuation
+     * uses it only where bordering on H's factorization fails: a solve that
+     * fails (zero pivot) or is non-finite, or a tangent whose lambda part
+     * falls below 1e-8 (H singular to working precision, as exactly at a
+     * fold); counted "cont.bordered_tangent", "cont.bordered_corrector". */
+    int (*bsolve)(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
+                  const double *rhs, double rhs_l, double *y, double *yl);
 } tp_cont_ops;
 
 typedef struct tp_cont_opts {

@@ -335,6 +335,12 @@ int tp_hess_nblocks(const tp_hess *H) { return H->nb; }
 double *tp_hess_blocks(tp_hess *H) { return H->blk; }
 int tp_hess_rank(const tp_hess *H) { return H->rank; }
 
+void tp_hess_block_ij(const tp_hess *H, int b, int *i, int *j)
+{
+    *i = H->brow[b];
+    *j = H->col[b];
+}
+
 const double *tp_hess_lowrank(const tp_hess *H, int r, double *c, int *gauge)
 {
     if (r < 0 || r >= H->rank) return NULL;

@@ -48,6 +48,8 @@ int tp_hess_nblocks(const tp_hess *H);
 /* Index of block (i, j), i <= j, or -1 if (i, j) is not in the pattern. */
 int tp_hess_block_index(const tp_hess *H, int i, int j);
 double *tp_hess_blocks(tp_hess *H);         /* 9 * nblocks values */
+/* The vertices (i <= j) of block b; its entry (a, c) is blocks[9 b + 3 a + c]. */
+void tp_hess_block_ij(const tp_hess *H, int b, int *i, int *j);
 void tp_hess_zero(tp_hess *H);              /* blocks and low-rank terms */
 /* H += c u u^T, u of length 3 nv (copied). gauge = 1 marks a term that fixes
  * a gauge mode rather than physics (reported separately, deflated in eigen
@@ -76,6 +78,15 @@ void tp_hess_matvec(const tp_hess *H, const double *x, double *y);
  * if rank 0; otherwise the sparse part and the low-rank vectors in a second
  * file path.lowrank) in MatrixMarket coordinate symmetric format. */
 int tp_hess_write_mm(const tp_hess *H, const char *path);
+
+/* The bordered system [H + shift I, col; row^T, d] [x; xl] = [rhs; rhs_l]
+ * (vectors of length 3 nv, full coordinates; the fixed vertex's entries are
+ * ignored and x's set to 0) by sparse LU of the extended matrix with the
+ * low-rank terms as extra rows and columns (bordered.c): correct where H
+ * itself is singular, as at a fold. Uses the current blocks and low-rank
+ * terms, not the last factorization (which it leaves in place). */
+int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, const double *row, double d,
+                           const double *rhs, double rhs_l, double *x, double *xl);
 
 /* The k smallest eigenpairs of H (full matrix including low-rank terms) by
  * ARPACK dsaupd/dseupd in shift-invert mode around sigma, with the vectors of

@@ -93,11 +93,24 @@ static int op_eigs(void *ctx, const double *x, double lam, int k, const double *
     return tp_eigs_smallest(t->r->H, &eo, NULL, 0, warm, ev, vec);
 }
 
+/* The bordered system solved whole (bordered.c), at the factor's shift: the
+ * continuation's fallback where H is singular. Reassembles H at (x, lam);
+ * the last factorization stays as it was. */
+static int op_bsolve(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
+                     const double *rhs, double rhs_l, double *y, double *yl)
+{
+    tube_ctx *t = ctx;
+    set_load(t, lam);
+    int rc = tp_model_hessian(t->r->model, x, t->r->H);
+    if (!rc) rc = tp_hess_bordered_solve(t->r->H, TP_SHIFT_FLOOR * t->r->u.ks, col, row, d, rhs, rhs_l, y, yl);
+    return rc;
+}
+
 tp_cont_ops tp_tube_ops(tube_ctx *t)
 {
     tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .ctx = t, .energy = op_energy,
                       .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
-                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL };
+                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL, .bsolve = op_bsolve };
     return o;
 }
 
