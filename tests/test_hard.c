@@ -5,7 +5,10 @@
  *  - p_hat 1e-4 (between the shell and balloon limits) and p_hat 0.16
  *    (strains near 0.17, the lattice far from linear) pressurize;
  *  - K_tau = 1 (soft hands: the lids lag the targets) and 100 (nearly
- *    prescribed rotation) bend. */
+ *    prescribed rotation) bend;
+ *  - a very fine mesh for its shell (ill-conditioned Hessian) bends with
+ *    every row converged and the linear torque law kept. */
+#include <math.h>
 #include <string.h>
 
 #include "testrun.h"
@@ -76,12 +79,65 @@ static void test_k_tau_range(void **s)
     }
 }
 
+/* A very fine mesh for its shell: edge 0.04 R0 on a thin shell (alpha
+ * 0.002), about 13,000 vertices on a 2 R0 tube. The Hessian's stretching
+ * part grows like ks and its bending part like kb / edge^2, so its condition
+ * number is of order (L / edge)^2 ks / kb ~ 1e8 here. Newton must still
+ * reach the force tolerance at every row, the eigen-solver must return
+ * finite positive values, and the torque must be the derivative of the
+ * equilibrium energy along the branch (envelope theorem; test_bend.c does
+ * the same on a coarse tube): E(theta_2) - E(theta_0) against the exact
+ * integral of dE/dtheta = 2 M_hat R^2 fitted as a theta + c theta^3 through
+ * the two bent rows (the torque is odd in theta). The neglected theta^5 term
+ * is of relative size (c theta^2 / a)^2, 3e-4 at theta = 1 deg on this tube
+ * (the Brazier softening c theta^2 / a is 1.7% there): tolerance 5e-4. */
+static void test_fine_mesh(void **s)
+{
+    if (getenv("TP_ASAN")) skip(); /* a minute under the sanitizers for no new code path */
+    tp_case c;
+    base(&c, TP_SCENE_BEND);
+    c.L_over_R0 = 2;
+    c.edge = 0.04;
+    c.alpha = 0.002;
+    c.p_hat = 0.05;
+    c.max_steps = 2;
+    c.ds0 = c.ds_max = 0.5;
+    c.nev = 2;
+    const char *dir = "build/test-runs/hard-fine";
+    const char *sum = run(&c, dir);
+    assert_non_null(strstr(sum, "\"status\":\t\"completed\""));
+    const char *rp = strstr(sum, "\"R_pressurized\":");
+    assert_non_null(rp);
+    const double R = strtod(strchr(rp, ':') + 1, NULL);
+    char p[1200];
+    snprintf(p, sizeof p, "%s/branch.csv", dir);
+    table t = read_csv(p);
+    assert_int_equal(t.nrow, 3);
+    double th[3], dE[3];
+    for (int i = 0; i < t.nrow; i++) {
+        assert_true(at(&t, i, "residual") < c.ftol);
+        assert_true(isfinite(at(&t, i, "eig1")) && at(&t, i, "eig1") > 0);
+        th[i] = at(&t, i, "theta_deg") * M_PI / 180;
+        dE[i] = 2 * R * R * at(&t, i, "M_hat");
+    }
+    assert_true(th[0] == 0 && th[1] > 0 && th[2] > th[1]);
+    /* a th + c th^3 through (th1, dE1), (th2, dE2) */
+    const double det = th[1] * th[2] * th[2] * th[2] - th[2] * th[1] * th[1] * th[1];
+    const double a = (dE[1] * th[2] * th[2] * th[2] - dE[2] * th[1] * th[1] * th[1]) / det;
+    const double cc = (th[1] * dE[2] - th[2] * dE[1]) / det;
+    const double work = a * th[2] * th[2] / 2 + cc * th[2] * th[2] * th[2] * th[2] / 4;
+    const double rise = at(&t, 2, "E_total") - at(&t, 0, "E_total");
+    assert_true(rise > 0 && fabs(work / rise - 1) < 5e-4);
+    free_table(&t);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_coarse_mesh_warned),
         cmocka_unit_test(test_tiny_and_large_pressure),
         cmocka_unit_test(test_k_tau_range),
+        cmocka_unit_test(test_fine_mesh),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }
