@@ -9,6 +9,7 @@
  */
 #include "testutil.h"
 
+#include <dirent.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -423,10 +424,43 @@ static void test_json(void **state)
     cJSON_Delete(o);
 }
 
+/* The case library: every .ini file in cases/ reads and validates, opens with
+ * a comment saying what it reproduces and what it costs on a 2-core machine
+ * (the issue's rule for cases/; "2-core" must appear in the header). */
+static void test_case_library(void **state)
+{
+    (void)state;
+    DIR *d = opendir("cases");
+    assert_non_null(d);
+    int n = 0;
+    for (struct dirent *e; (e = readdir(d));) {
+        size_t l = strlen(e->d_name);
+        if (l < 5 || strcmp(e->d_name + l - 4, ".ini")) continue;
+        char path[600], head[4096];
+        snprintf(path, sizeof path, "cases/%s", e->d_name);
+        tp_case c;
+        tp_case_defaults(&c);
+        if (tp_case_read(&c, path) != TP_OK || tp_case_validate(&c) != TP_OK)
+            fail_msg("%s: %s", path, tp_error_msg());
+        FILE *f = fopen(path, "r");
+        assert_non_null(f);
+        size_t k = fread(head, 1, sizeof head - 1, f);
+        fclose(f);
+        head[k] = 0;
+        char *sect = strchr(head, '[');
+        if (sect) *sect = 0; /* the comment block before the first section */
+        if (head[0] != ';' || !strstr(head, "2-core")) fail_msg("%s: no header comment with its cost on a 2-core machine", path);
+        n++;
+    }
+    closedir(d);
+    assert_true(n >= 9);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_table_covers_struct),
+        cmocka_unit_test(test_case_library),
         cmocka_unit_test(test_defaults),
         cmocka_unit_test(test_good_file),
         cmocka_unit_test(test_bad_syntax),
