@@ -2,6 +2,8 @@
  * report. */
 #include "run/run.h"
 
+#include "analysis/surface.h"
+
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <math.h>
@@ -183,13 +185,25 @@ int tp_run_write_state(tp_run *r, const char *file, const double *x)
     char p[1200];
     int rc = tp_run_path(r, file, p, sizeof p);
     if (rc) return rc;
-    const int n = 3 * r->mesh->nv;
-    double *u = tp_malloc(sizeof(double) * n);
+    const int nv = r->mesh->nv, n = 3 * nv;
+    double *u = tp_malloc(sizeof(double) * (n + 4 * (size_t)nv));
     if (!u) return TP_ERR_NOMEM;
     for (int i = 0; i < n; i++) u[i] = x[i] - r->mesh->x0[i];
-    tp_vtu_field f[1] = { { "displacement", 3, u } };
+    /* The discrete curvatures (Meyer et al., surface.h) ride along, so that
+     * ParaView and tubepath plot can colour the surface by them; a surface
+     * too degenerate for them (a folded kink) is written without. */
+    double *K = u + n, *Hm = K + nv, *k1 = Hm + nv, *kt = k1 + nv;
+    tp_curvature_out co = { .H = Hm, .K = K, .k1 = k1, .kthth = kt };
+    int nf = 5;
+    if (tp_surface_curvature(r->mesh, x, NULL, NULL, &co) != TP_OK) {
+        tp_run_warn(r, "%s: no curvature fields (%s)", file, tp_error_msg());
+        tp_error_clear();
+        nf = 1;
+    }
+    tp_vtu_field f[5] = { { "displacement", 3, u }, { "gaussian_curvature", 1, K }, { "mean_curvature", 1, Hm },
+                          { "k1", 1, k1 }, { "kappa_thth", 1, kt } };
     double t0 = tp_wtime();
-    rc = tp_vtu_write(p, r->mesh, x, f, 1);
+    rc = tp_vtu_write(p, r->mesh, x, f, nf);
     tp_time_add("output.vtu", tp_wtime() - t0);
     free(u);
     return rc;
