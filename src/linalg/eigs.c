@@ -114,16 +114,21 @@ static int apply_op(op_ctx *o, const double *x, double *y)
  * no eigenvalue lies below sigma. With sigma a tiny negative shift and H
  * indefinite (an unstable branch, just past a bifurcation) the negative
  * eigenvalues, farther from sigma than the small positive ones, would be
- * missed. So while H - sigma I is not positive definite (its inertia from the
- * factorization) sigma moves down by decades: at most 30, each one LL^T (an
- * LDL^T where the low-rank terms need Haynsworth's count). Counted as
+ * missed. So while the sparse part A - sigma I is not positive definite
+ * sigma moves down by decades (at most 30), each try one supernodal LL^T
+ * with quick return and no LDL^T fallback: the low-rank terms are positive
+ * semidefinite (C > 0), so A - sigma I > 0 implies H - sigma I > 0. Where
+ * only the low-rank terms make H definite (a gauge mode of A slightly
+ * negative off equilibrium) sigma ends below that mode of A instead, still
+ * below H's spectrum; it costs ARPACK a few more iterations, never the
+ * simplicial LDL^T (10x an LL^T) that the inertia would. Counted as
  * "eigs.sigma_lowered". */
 static int factor_below_spectrum(tp_hess *H, double *sigma)
 {
     const double s0 = *sigma;
     tp_factor_info fi;
     for (int j = 0; j <= 30; j++) {
-        int rc = tp_hess_factor(H, -*sigma, TP_FACTOR_LLT, &fi);
+        int rc = tp_hess_factor(H, -*sigma, TP_FACTOR_LLT_ONLY, &fi);
         if (rc) return rc;
         if (fi.posdef) return TP_OK;
         tp_count("eigs.sigma_lowered", 1);
