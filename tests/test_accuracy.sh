@@ -75,7 +75,7 @@ mkrun() {
         tail=', "error": "newton: the corrector did not converge"'
         printf '[]\n' > "$d/events.json"
     else
-        res="\"K_hat_w_medial\": $km, \"K_hat_w_lids\": $kl, \"M_hat_w\": $m, \"theta_w_deg\": 19.5, \"events\": 2, \"steps\": 30"
+        res="\"K_hat_w_medial\": $km, \"K_hat_w_lids\": $kl, \"M_hat_w\": $m, \"theta_onset_deg\": 19.5, \"events\": 2, \"steps\": 30"
         tail=''
         ev2=''
         [ "$mws" = yes ] && ev2=", {\"id\": 2, \"kind\": \"bifurcation\", \"branch\": \"switched\", \"branch_index\": 1, \"theta_deg\": 24, \"K_hat_lids\": $kw, \"K_hat_medial\": $kw, \"kappa_hat_lids\": 0.14, \"kappa_hat_medial\": 0.14, \"M_hat\": 0.26, \"neg_before\": 0, \"neg_after\": 1, \"multiplicity\": 1, \"eigenvalues\": [-1e-6, 1e-5], \"switch\": {\"found\": true, \"theta_deg\": 24.5, \"M_hat\": 0.259, \"torque_drop\": 0.004, \"lambda\": 1.3, \"A\": 0.03}, \"classification\": \"multi-wavelength\"}"

@@ -48,7 +48,7 @@ cat > "$R/summary.json" <<'EOF'
  "results": {"p_hat": 0.1, "R_pressurized": 1.09,
              "theory": {"alpha": 0.0183486, "tft_K_hat_w": 0.05,
                         "tft_M_hat_w": 0.15707963267948966, "lambda_sw": 0.85},
-             "K_hat_w_medial": 0.06, "K_hat_w_lids": 0.061, "M_hat_w": 0.185, "theta_w_deg": 12},
+             "K_hat_w_medial": 0.06, "K_hat_w_lids": 0.061, "M_hat_w": 0.185, "theta_onset_deg": 12},
  "stop": "protocol.max_steps reached, as asked", "warnings": [], "status": "completed",
  "wall_seconds": 1.5}
 EOF

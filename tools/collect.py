@@ -5,7 +5,10 @@
 
 Writes into --out (default: the first run directory's parent):
   sweep.csv   one row per run: run, case, the swept keys, p_hat, alpha, the measured onset
-              (K_hat_w_medial, K_hat_w_lids, M_hat_w, theta_w_deg = lid target angle there),
+              (K_hat_w_medial, K_hat_w_lids, M_hat_w, theta_onset_deg = lid target angle there;
+              older summaries call it theta_w_deg), the wrinkle extent at the end of the
+              sinusoidal branch (theta_w_deg_at_K, theta_w_tft_deg_at_K, at K_hat_lids_at_theta_w:
+              results.theta_w_deg_at_K),
               the theory at that (p_hat, alpha) (tft_K_hat_w = p/2, tft_M_hat_w = pi p/2,
               qiu_kappa_hat_w, qiu_K_hat_w, qiu_M_hat_w), relative differences
               rel = (measured - theory) / theory, events, stop, status, wall_seconds;
@@ -61,7 +64,13 @@ def row_of(run, s, ev):
     th = theory_at(s, p, a)
     r = {"run": run, "case": case, "p_hat": p, "alpha": a,
          "K_hat_w_medial": o["K_w_medial"], "K_hat_w_lids": o["K_w_lids"], "M_hat_w": o["M_w"],
-         "theta_w_deg": plot.num(plot.get(s, "results", "theta_w_deg"))}
+         "theta_onset_deg": plot.num(plot.get(s, "results", "theta_onset_deg"))}
+    if r["theta_onset_deg"] is None:        # summaries before the rename
+        r["theta_onset_deg"] = plot.num(plot.get(s, "results", "theta_w_deg"))
+    tw = plot.get(s, "results", "theta_w_deg_at_K", default={}) or {}
+    r["theta_w_deg_at_K"] = plot.num(tw.get("measured"))
+    r["theta_w_tft_deg_at_K"] = plot.num(tw.get("tft"))
+    r["K_hat_lids_at_theta_w"] = plot.num(tw.get("K_hat_lids"))
     r.update(th)
     r["rel_K_medial_vs_tft"] = rel(r["K_hat_w_medial"], th["tft_K_hat_w"])
     r["rel_K_medial_vs_qiu"] = rel(r["K_hat_w_medial"], th["qiu_K_hat_w"])
@@ -74,8 +83,9 @@ def row_of(run, s, ev):
     return r
 
 
-COLS = ("p_hat", "alpha", "K_hat_w_medial", "K_hat_w_lids", "M_hat_w", "theta_w_deg") + THEORY + (
-    "rel_K_medial_vs_tft", "rel_K_medial_vs_qiu", "rel_M_vs_tft", "rel_M_vs_qiu", "events",
+COLS = ("p_hat", "alpha", "K_hat_w_medial", "K_hat_w_lids", "M_hat_w", "theta_onset_deg") + THEORY + (
+    "rel_K_medial_vs_tft", "rel_K_medial_vs_qiu", "rel_M_vs_tft", "rel_M_vs_qiu",
+    "K_hat_lids_at_theta_w", "theta_w_deg_at_K", "theta_w_tft_deg_at_K", "events",
     "stop", "status", "wall_seconds")
 
 

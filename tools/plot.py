@@ -7,8 +7,9 @@ Writes into each run directory the PNGs its data allow (a plot whose input file 
 are absent is skipped, with a note):
   torque.png    M_hat against K_hat (medial axis and lids), branches coloured, events marked,
                 with tension-field theory (TFT) and Qiu's ovalization model overlaid;
-  wrinkles.png  A and lambda against K_hat, and A^2/lambda^2 against K_hat - K_hat_w with the
-                inextensibility prediction (only the first two panels when no event exists);
+  wrinkles.png  A, lambda and (when branch.csv has theta_w_deg) the wrinkle extent theta_w,
+                measured and TFT's, against K_hat, and A^2/lambda^2 against K_hat - K_hat_w
+                with the inextensibility prediction (only when an onset is known);
   eigen.png     the smallest Hessian eigenvalues against the lid target angle theta;
   nz.png        innermost axial resultant N_z against K_hat (only if branch.csv has N_z);
   pressure.png  the straight tube's strains against p_hat with linear elasticity;
@@ -30,6 +31,12 @@ k = kappa_hat = K/(1 - K) innermost-line curvature, M = M/(E t R^2), a = alpha):
   (limit 2/pi^2 as theta_w -> 0), K_w the measured onset (results.K_hat_w_medial).
   Straight tube, linear elasticity: eps_thth = (1 - nu/2) p, eps_zz = (1/2 - nu) p
   (5/6 and 1/6 for nu = 1/3).
+  Theory basis (results.theory: basis, Y_eff_over_Y = f, p_hat_used, alpha_used): the theory
+  curves are drawn at the run's p_hat_used and alpha_used, torques and N_z times f, as
+  branch.csv's theory columns are (f = 1 and p_hat_used = p_hat for analysis.p_hat_basis = E).
+  Wrinkle extent: theta_w_deg from branch.csv (measured; 0 before the first instability is
+  located: not drawn) against TFT's pi - theta0 at the axis' K_hat (branch.csv's
+  theta_w_tft_deg, at K_hat_lids, when the summary gives no p_hat).
   Mode maps: the radial component of the mode at each body vertex, mode . e_r with e_r the
   unit vector from its hoop's centroid (deformed state) to the vertex, over the reference
   axial position z0 and the generated angle measured from the innermost line (phi0 = -90
@@ -269,6 +276,14 @@ def run_params(s):
     return p, a, (1.0 / 3.0 if nu is None else nu), str(s.get("case", "run"))
 
 
+def theory_basis(s, p, a):
+    """(p_hat, alpha, f) the run's theory columns were evaluated with: f = Y_eff/Y converts
+    their torques and resultants back to units of E t."""
+    th = get(s, "results", "theory", default={}) or {}
+    pu, au, f = num(th.get("p_hat_used")), num(th.get("alpha_used")), num(th.get("Y_eff_over_Y"))
+    return (p if pu is None else pu), (a if au is None else au), (1.0 if not f else f)
+
+
 def save(fig, path, written):
     tmp = path + ".tmp"
     fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
@@ -298,7 +313,7 @@ def fmt(v, spec=".4g"):
 
 # ---- per-run plots ----------------------------------------------------------------------
 
-def plot_torque(run, br, ev, p, a, case, written):
+def plot_torque(run, br, ev, p, a, case, written, f=1.0):
     if "M_hat" not in br or not any(k in br for k in ("K_hat_medial", "K_hat_lids")):
         return "torque.png: branch.csv lacks M_hat or K_hat columns"
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
@@ -313,15 +328,15 @@ def plot_torque(run, br, ev, p, a, case, written):
     kmax = max(kmax * 1.05, 1e-3)
     if p is not None:
         K = np.linspace(0, kmax, 400)
-        ax.plot(K, [tft_M(k, p) for k in K], ":", color="k", lw=1.5,
+        ax.plot(K, [f * tft_M(k, p) for k in K], ":", color="k", lw=1.5,
                 label=r"TFT: $\pi\hat K$, then $(\theta_0-\sin 2\theta_0/2)\hat K$")
         if p > 0:
-            ax.axhline(math.pi * p, color="0.6", lw=0.8, ls=(0, (1, 3)),
+            ax.axhline(f * math.pi * p, color="0.6", lw=0.8, ls=(0, (1, 3)),
                        label=r"TFT collapse bound $\pi\hat p$")
         if p / 2 <= kmax:
-            ax.plot([p / 2], [math.pi * p / 2], "kx", ms=8, label=r"TFT onset $\hat p/2$")
+            ax.plot([p / 2], [f * math.pi * p / 2], "kx", ms=8, label=r"TFT onset $\hat p/2$")
         if a is not None:
-            q = np.array([qiu_M(k, p, a) for k in K])
+            q = np.array([f * qiu_M(k, p, a) for k in K])
             kw = qiu_kappa_w(p, a)
             Kw = kmax if kw is None else kw / (1 + kw)
             ok = np.isfinite(q) & (q >= 0)          # past its maximum the cubic term dominates
@@ -331,13 +346,17 @@ def plot_torque(run, br, ev, p, a, case, written):
             ax.plot(K[ok & (K > Kw)], q[ok & (K > Kw)], "-.", color="tab:green", lw=0.6,
                     alpha=0.5, label="Qiu past its onset (outside its validity)")
             if kw is not None and Kw <= kmax:
-                ax.plot([Kw], [qiu_M(Kw, p, a)], "x", color="tab:green", ms=8,
+                ax.plot([Kw], [f * qiu_M(Kw, p, a)], "x", color="tab:green", ms=8,
                         label=r"Qiu onset $\hat\kappa_w$ (cubic root)")
     mark_events(ax, ev, "M_hat")
     ax.set_xlim(0, kmax)
     ax.set_xlabel(r"$\hat K = K R$ (medial-axis curvature; from the lids or the central axis)")
     ax.set_ylabel(r"$\hat M = M / (E t R^2)$")
-    ax.set_title(f"{case}: torque, $\\hat p$ = {fmt(p)}, $\\alpha$ = {fmt(a)}")
+    if f == 1:
+        ax.set_title(f"{case}: torque, $\\hat p$ = {fmt(p)}, $\\alpha$ = {fmt(a)}")
+    else:
+        ax.set_title(f"{case}: torque, theory at $\\hat p_{{eff}}$ = {fmt(p)}, $\\alpha_{{eff}}$ = {fmt(a)}, "
+                     f"times $E_{{eff}}/E$ = {f:.4g}", fontsize=10)
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
     save(fig, os.path.join(run, "torque.png"), written)
@@ -379,7 +398,8 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
     if kcol not in br or "A" not in br or "lambda" not in br:
         return "wrinkles.png: branch.csv lacks A, lambda or K_hat columns"
     Kw = onset_K(s, ev)
-    npan = 3 if Kw is not None and p is not None else 2
+    has_tw = "theta_w_deg" in br
+    npan = 2 + has_tw + (Kw is not None and p is not None)
     fig, axs = plt.subplots(1, npan, figsize=(5 * npan, 4.2))
     groups = branch_groups(br)
     for i, (lab, idx) in enumerate(groups):
@@ -390,7 +410,23 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
     lsw = num(get(s, "results", "theory", "lambda_sw"))
     if lsw is not None:
         axs[1].axhline(lsw, color="k", ls=":", label=r"Seide-Weingarten $2\pi\sqrt{\alpha}R$")
-    for ax in axs[:2]:
+    if has_tw:
+        ax = axs[2]
+        for i, (lab, idx) in enumerate(groups):
+            tw = br["theta_w_deg"][idx]
+            m = tw > 0                     # 0: before the first instability was located
+            ax.plot(br[kcol][idx][m], tw[m], ".-", ms=3, color=colour(i), label=lab)
+        if p is not None:                  # at the axis' K, in the run's theory basis
+            K = np.linspace(0, max(float(np.max(br[kcol], initial=0)) * 1.05, 1e-3), 200)
+            ax.plot(K, [math.degrees(math.pi - tft_theta0(k, p)) for k in K], "k:",
+                    label=r"TFT $\pi-\theta_0$")
+        elif "theta_w_tft_deg" in br and "K_hat_lids" in br:
+            o = np.argsort(br["K_hat_lids"])
+            ax.plot(br["K_hat_lids"][o], br["theta_w_tft_deg"][o], "k:",
+                    label=r"TFT $\pi-\theta_0$ (branch.csv, at $\hat K_{lids}$)")
+        ax.set_ylabel(r"wrinkle extent $\theta_w$ (deg from the innermost line)")
+        ax.set_title(f"{case}: wrinkle extent")
+    for ax in axs[:2 + has_tw]:
         if Kw is not None:
             ax.axvline(Kw, color="tab:red", ls="--", lw=0.8, label=r"measured onset $\hat K_w$")
         ax.set_xlabel(r"$\hat K = K R$ (" + ("central medial axis" if kcol == "K_hat_medial"
@@ -399,8 +435,8 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
     axs[1].set_ylabel(r"wrinkle wavelength $\lambda / R_0$ (0 = no wrinkle: not shown)")
     axs[0].set_title(f"{case}: amplitude")
     axs[1].set_title(f"{case}: wavelength")
-    if npan == 3:
-        ax = axs[2]
+    if Kw is not None and p is not None:
+        ax = axs[-1]
         xmax = 0.0
         for i, (lab, idx) in enumerate(groups):
             K, A, lam = br[kcol][idx], br["A"][idx], br["lambda"][idx]
@@ -463,7 +499,7 @@ def plot_eigen(run, br, ev, case, written):
     return None
 
 
-def plot_nz(run, br, p, case, written):
+def plot_nz(run, br, p, case, written, f=1.0):
     kcol = "K_hat_medial" if "K_hat_medial" in br else "K_hat_lids"
     if "N_z" not in br or kcol not in br:
         return None                        # no N_z column yet: nothing to say
@@ -472,8 +508,8 @@ def plot_nz(run, br, p, case, written):
         ax.plot(br[kcol][idx], br["N_z"][idx], ".-", ms=3, color=colour(i), label=lab)
     if p is not None:
         K = np.linspace(0, max(float(np.max(br[kcol], initial=0)) * 1.05, 1e-3), 200)
-        ax.plot(K, p / 2 - K, "k:", label=r"linear: $\hat p/2 - \hat K$")
-        ax.plot(K, np.maximum(p / 2 - K, 0), "k--", lw=0.8, label="TFT (0 once wrinkled)")
+        ax.plot(K, f * (p / 2 - K), "k:", label=r"linear: $\hat p/2 - \hat K$")
+        ax.plot(K, f * np.maximum(p / 2 - K, 0), "k--", lw=0.8, label="TFT (0 once wrinkled)")
     ax.set_xlabel(r"$\hat K = K R$")
     ax.set_ylabel(r"innermost axial resultant $N_z / (E t)$")
     ax.set_title(f"{case}: axial stress on the compressed line")
@@ -596,12 +632,13 @@ def plot_run(run, quiet=False):
     pr = load_csv(ppath, label_cols=()) if os.path.exists(ppath) else None
     modes = sorted(glob.glob(os.path.join(run, "modes", "event_*.vtu")))
     p, a, nu, case = run_params(s)
+    pu, au, f = theory_basis(s, p, a)
     written, notes = [], []
     if br is not None and len(next(iter(br.values()))) > 0:
-        notes.append(plot_torque(run, br, ev, p, a, case, written))
-        notes.append(plot_wrinkles(run, br, ev, s, p, a, case, written))
+        notes.append(plot_torque(run, br, ev, pu, au, case, written, f))
+        notes.append(plot_wrinkles(run, br, ev, s, pu, au, case, written))
         notes.append(plot_eigen(run, br, ev, case, written))
-        notes.append(plot_nz(run, br, p, case, written))
+        notes.append(plot_nz(run, br, pu, case, written, f))
     elif br is not None:
         notes.append(f"{bpath}: no rows yet")
     if pr is not None and len(next(iter(pr.values()))) > 0:

@@ -17,7 +17,9 @@
  *     genus-0 triangulation has F = 2V - 4 triangles (Euler), so V vertices
  *     of near-equilateral triangles cover A ~ 2 V (sqrt(3)/4) e^2, giving
  *     e ~ sqrt(2 A / (sqrt(3) V)) with A = 2 pi R0 L0 + 2 pi R0^2;
- *   ds_min <= ds0 <= ds_max.
+ *   ds_min <= ds0 <= ds_max;
+ *   analysis.p_hat_basis = E_eff needs a pressure ramp to fit E_eff from
+ *     (pressure.on with a nonzero target pressure).
  *
  * Line numbers. Debian's inih is built without INI_HANDLER_LINENO, so the
  * file is fed to ini_parse_stream through a reader that counts lines (one
@@ -589,6 +591,15 @@ int tp_case_validate(const tp_case *c)
                          "set pressure.p_hat", where, c->p_atm, c->E_MPa, c->t_nm, c->R0_um, p_hat);
             return TP_ERR_INPUT;
         }
+    }
+    /* E_eff comes from the run's own pressure ramp: without a pressure
+     * there is no ramp to fit, and no silent fallback to E. */
+    if (c->p_hat_basis == TP_PBASIS_E_EFF && (!c->pressure_on || (c->p_hat == 0 && c->p_atm == 0))) {
+        tp_error_set(TP_ERR_INPUT, "%s: analysis.p_hat_basis = E_eff needs E_eff from this run's pressure "
+                     "ramp, but %s: set pressure.on = true with a pressure (pressure.p_hat or "
+                     "pressure.p_atm > 0), or analysis.p_hat_basis = E", where,
+                     c->pressure_on ? "the target pressure is 0" : "pressure.on = false");
+        return TP_ERR_INPUT;
     }
     return TP_OK;
 }

@@ -20,6 +20,8 @@ enum { TP_PMETHOD_STEPS = 0, TP_PMETHOD_ARCLENGTH = 1 };
 enum { TP_INDEF_SHIFT = 0, TP_INDEF_STOP = 1 };
 enum { TP_HANDS_DURING_RAMP = 0,   /* pressurize with the hands on at theta = 0 */
        TP_HANDS_AFTER_RAMP = 1 };  /* reference protocol: hands off while pressurizing */
+enum { TP_PBASIS_E = 0,            /* theory at p_hat = p R / (E t), E the input modulus */
+       TP_PBASIS_E_EFF = 1 };      /* theory at p R / (E_eff t), E_eff from the run's own ramp */
 
 typedef struct tp_case {
     char name[128];          /* case name (file stem unless set) */
@@ -70,6 +72,8 @@ typedef struct tp_case {
     double switch_amp;       /* RMS perturbation, in mean edges */
     double switch_dtheta_deg;/* relaxation angle past the event */
     long relax_maxiter;      /* CG iterations per relaxation */
+    int curvature_on;        /* hoop curvature and theta_w in every bending row */
+    int p_hat_basis;         /* TP_PBASIS_*: the modulus the theory comparisons use */
     /* [output] */
     char outdir[1024];       /* run directory ("" -> runs/<name>) */
     int write_states;        /* final/event states as VTU */

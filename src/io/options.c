@@ -41,6 +41,9 @@ static const tp_opt_choice solver_names[] = {
 static const tp_opt_choice indef_names[] = {
     {"shift", TP_INDEF_SHIFT}, {"stop", TP_INDEF_STOP}, {NULL, 0}};
 
+static const tp_opt_choice pbasis_names[] = {
+    {"E", TP_PBASIS_E}, {"E_eff", TP_PBASIS_E_EFF}, {NULL, 0}};
+
 static const tp_option table[] = {
     /* [geometry] */
     {"geometry", "R0_um", TP_OPT_DOUBLE, "0.25", "um", GT(0), F(R0_um),
@@ -132,6 +135,10 @@ static const tp_option table[] = {
      .help = "lid angle past the event at which the perturbed state is relaxed"},
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
+    {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
+     .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
+    {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),
+     .help = "theory at p R/(E t), or at p R/(E_eff t) with E_eff from this run's pressure ramp"},
     /* [output] */
     {"output", "dir", TP_OPT_STRING, "", "-", F(outdir),
      .help = "run directory (empty: runs/NAME, NAME the case file's stem)"},

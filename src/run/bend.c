@@ -21,6 +21,27 @@
  *    compressed line changes by more than 15%, or a second spectral peak
  *    appears, is the sinusoidal-to-multi-wavelength transition;
  *  - anything else is reported as a secondary bifurcation or a fold.
+ *
+ * Hoop curvature and wrinkle extent (analysis.curvature; NOTES.md section 3,
+ * the SI's "Extent of wrinkles"): per row kappa_thth (surface.h, about the
+ * smoothed medial axis) is averaged along the innermost line of the central
+ * half of the rings (times R: 1 for the circle, below 1 as the section
+ * flattens), and theta_w = argmax over the angle of kappa_thth(state) -
+ * kappa_thth(reference), per angular column over the same rings (smoothed
+ * over 3 columns), with the reference the first instability's located state
+ * (kappa_w, "immediately before the onset"). Before that reference exists
+ * theta_w is 0. On resume the reference is recomputed from that state as
+ * written in modes/event_NN.vtu (bit for bit: %.17g), so resumed rows are
+ * those of an uninterrupted run; a resume without that file fails.
+ *
+ * Theory basis (analysis.p_hat_basis): with E_eff, every dimensionless group
+ * of the theory that carries the modulus uses Y_eff = E_eff t, the tangent
+ * modulus of this run's ramp at the target pressure (pressurize.c):
+ * p_hat_eff = p R / Y_eff and alpha_eff^2 = B / (Y_eff R^2) = alpha^2 Y/Y_eff
+ * (the hinges' B is not rescaled: the lattice's nonlinearity is in its
+ * springs). Torques and resultants the theory returns in units of Y_eff are
+ * multiplied by Y_eff/Y, so that every theory column stays in the units of
+ * the measured ones (E t R^2, E t); curvatures and angles carry no modulus.
  */
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -41,10 +62,14 @@
 
 #define DEG (M_PI / 180.0)
 #define MAXEV 16
+#define CURV_FRAC 0.5  /* rings of kappa_thth_inner and theta_w: the central half, as N_z */
+#define THW_WINDOW 3   /* theta_w: moving average over 3 angular columns against lattice noise */
 
 typedef struct obs {
     double gamma, kappa_lids, K_lids, K_med, kappa_med, M, Rx, Ry, lambda, A;
     double N_z;        /* axial stress resultant / (E t) on the innermost line, central half */
+    double kthth_inner;/* R kappa_thth on the innermost line, central half (analysis.curvature) */
+    double theta_w;    /* wrinkle extent (radians); 0 until the reference exists */
     long isect;        /* self-intersecting triangle pairs (0: none) */
     double isect_z0;   /* reference z / L0 of the first ones */
     int multi, folded;
@@ -64,7 +89,40 @@ typedef struct bend {
     tp_wrinkle_ws *ws;
     tp_isect_ws *isect;
     double *Nzz;       /* nv: per-vertex N_zz of the current row */
+    int curv;          /* analysis.curvature: the kappa_thth_inner and theta_w columns */
+    double *kth, *kref;/* nv: kappa_thth of the current state and of the reference */
+    double *axt;       /* 3 nring: medial-axis tangents for kappa_thth */
+    int have_ref;      /* kref holds the first instability's located state */
+    int sinus;         /* the first instability was wrinkling: b1 is the sinusoidal branch */
+    double ye;         /* Y_eff / Y of the theory basis (1 with analysis.p_hat_basis = E) */
 } bend;
+
+/* kappa_thth of x into kth, about the medial axis b->prof holds for x:
+ * the smoothed centroids, and their central differences as tangents (the
+ * bent rings tilt; e_z would mix in the axial curvature). */
+static int hoop(bend *b, const double *x, double *kth)
+{
+    const tp_geom_profile *p = b->prof;
+    const int n = p->n;
+    for (int i = 0; i < n; i++) {
+        const int lo = i > 0 ? i - 1 : 0, hi = i < n - 1 ? i + 1 : n - 1;
+        for (int d = 0; d < 3; d++) b->axt[3 * i + d] = p->c[3 * hi + d] - p->c[3 * lo + d];
+    }
+    tp_curvature_out co = { .kthth = kth };
+    return tp_surface_curvature(b->r->mesh, x, p->c, b->axt, &co);
+}
+
+/* The reference of theta_w: kappa_thth of the first instability's state. */
+static int set_reference(bend *b, const double *x)
+{
+    tp_geom_opts go;
+    tp_geom_opts_default(&go);
+    tp_geom_axis_out ax;
+    int rc = tp_geom_axis(b->r->mesh, x, &go, &ax, b->prof);
+    if (!rc) rc = hoop(b, x, b->kref);
+    if (!rc) b->have_ref = 1;
+    return rc;
+}
 
 /* Observables of a state at theta (the model's theta must be set). */
 static int observe(bend *b, const double *x, double dEdl, obs *o)
@@ -99,6 +157,15 @@ static int observe(bend *b, const double *x, double dEdl, obs *o)
     } else {
         tp_error_clear(); /* no wrinkle signal: lambda = A = 0 */
     }
+    if (b->curv) {
+        double km;
+        if ((rc = hoop(b, x, b->kth)) != TP_OK) return rc;
+        if ((rc = tp_surface_inner_mean(r->mesh, b->kth, CURV_FRAC, &km, NULL)) != TP_OK) return rc;
+        o->kthth_inner = km * r->R_p;
+        if (b->have_ref &&
+            (rc = tp_surface_theta_w(r->mesh, b->kth, b->kref, CURV_FRAC, THW_WINDOW, &o->theta_w, NULL, NULL)) != TP_OK)
+            return rc;
+    }
     /* N_z: the springs' virial stress (surface.h), rotated to the local
      * axis of each ring, averaged along the innermost line over the central
      * half of the rings (away from the lids, as the paper does). */
@@ -113,20 +180,30 @@ static int observe(bend *b, const double *x, double dEdl, obs *o)
     return TP_OK;
 }
 
+static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
+
 static const char *const base_cols[] = {
     "step", "theta_deg", "gamma_deg", "kappa_hat_lids", "K_hat_lids", "K_hat_medial", "kappa_hat_medial",
     "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
-    "lambda", "A", "N_z", "N_z_tft", "neg", "n_eig" };
+    "lambda", "A", "N_z", "N_z_tft" };
 #define NBASE ((int)(sizeof base_cols / sizeof base_cols[0]))
+/* Only with analysis.curvature (absent otherwise: the header says which). */
+static const char *const curv_cols[] = { "kappa_thth_inner", "theta_w_deg", "theta_w_tft_deg" };
+#define NCURV 3
+static const char *const eig_cols[] = { "neg", "n_eig" };
+#define NEIGC 2
 static const char *const tail_cols[] = { "newton_iter", "ds_deg", "residual", "wall_s" };
 #define NTAIL 4
+#define NCOLS (NBASE + NCURV + NEIGC + MAXEV + NTAIL)
 
 static int open_csv(bend *b, int append)
 {
-    const char *names[NBASE + MAXEV + NTAIL];
+    const char *names[NCOLS];
     static char eign[MAXEV][16];
     int k = 0;
     for (int i = 0; i < NBASE; i++) names[k++] = base_cols[i];
+    for (int i = 0; b->curv && i < NCURV; i++) names[k++] = curv_cols[i];
+    for (int i = 0; i < NEIGC; i++) names[k++] = eig_cols[i];
     for (int i = 0; i < b->nev; i++) { snprintf(eign[i], sizeof eign[i], "eig%d", i + 1); names[k++] = eign[i]; }
     for (int i = 0; i < NTAIL; i++) names[k++] = tail_cols[i];
     char p[1200];
@@ -136,22 +213,48 @@ static int open_csv(bend *b, int append)
     return b->csv ? TP_OK : (tp_error_code() ? tp_error_code() : TP_ERR_IO);
 }
 
+/* results.theta_w_deg_at_K: theta_w beside TFT's at the last row of the
+ * sinusoidal regime (the branch b1 entered by the wrinkling switch), the
+ * extent the paper follows up to the multi-wavelength transition. Kept in
+ * the summary as rows come, so that a checkpoint carries it. */
+static void note_sinusoidal(bend *b, const obs *o, double tw_tft)
+{
+    cJSON *res = cJSON_GetObjectItem(b->r->summary, "results");
+    cJSON_DeleteItemFromObject(res, "theta_w_deg_at_K");
+    cJSON *t = cJSON_AddObjectToObject(res, "theta_w_deg_at_K");
+    cJSON_AddNumberToObject(t, "step", b->step);
+    cJSON_AddNumberToObject(t, "K_hat_lids", o->K_lids);
+    cJSON_AddNumberToObject(t, "K_hat_medial", o->K_med);
+    cJSON_AddNumberToObject(t, "measured", o->theta_w / DEG);
+    cJSON_AddNumberToObject(t, "tft", tw_tft / DEG);
+    if (tw_tft > 0) cJSON_AddNumberToObject(t, "rel_vs_tft", rel(o->theta_w, tw_tft));
+}
+
 static int write_row(bend *b, const char *label, const double *x, const tp_cont_point *pt, const obs *o)
 {
     tp_run *r = b->r;
-    double term[TP_NTERMS], v[NBASE + MAXEV + NTAIL];
+    double term[TP_NTERMS], v[NCOLS];
     tp_model_params_of(r->model)->theta = pt->lam;
     double E = tp_model_energy(r->model, x, term);
     tp_theory_point th;
-    double mt = 0, mq = 0, nt = 0;
-    if (tp_theory_point_compute(&b->on, o->K_lids, &th) == TP_OK) { mt = th.tft_M; mq = th.qiu_M; nt = th.tft_n_z; }
-    else tp_error_clear();
+    double mt = 0, mq = 0, nt = 0, twt = 0;
+    if (tp_theory_point_compute(&b->on, o->K_lids, &th) == TP_OK) {
+        mt = b->ye * th.tft_M, mq = b->ye * th.qiu_M, nt = b->ye * th.tft_n_z, twt = th.tft_theta_w;
+    } else tp_error_clear();
     double base[NBASE] = { b->step, pt->lam / DEG, o->gamma / DEG, o->kappa_lids, o->K_lids, o->K_med,
                            o->kappa_med, o->M, mt, mq, term[TP_TERM_STRETCH], term[TP_TERM_BEND],
                            term[TP_TERM_PRESSURE], term[TP_TERM_HANDS], term[TP_TERM_CM], E, o->Rx, o->Ry,
-                           o->lambda, o->A, o->N_z, nt, pt->neg, pt->nevals };
+                           o->lambda, o->A, o->N_z, nt };
     int k = 0;
     for (int i = 0; i < NBASE; i++) v[k++] = base[i];
+    if (b->curv) {
+        v[k++] = o->kthth_inner;
+        v[k++] = o->theta_w / DEG;
+        v[k++] = twt / DEG;
+        if (b->sinus && !strcmp(label, "b1")) note_sinusoidal(b, o, twt);
+    }
+    v[k++] = pt->neg;
+    v[k++] = pt->nevals;
     /* Eigenvalues that ARPACK did not deliver are written as 0; n_eig says
      * how many of eig1.. are meaningful. */
     for (int i = 0; i < b->nev; i++) v[k++] = i < pt->nevals ? pt->evals[i] : 0.0;
@@ -194,8 +297,6 @@ static int write_mode(bend *b, int id, const double *x, const double *mode)
     return rc;
 }
 
-static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
-
 /* Handles an event detected by the last step: locate, describe, export,
  * and (for an instability) switch. On a switch, *xs receives the new state
  * at *lam_s and *switched = 1. */
@@ -214,6 +315,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     if (tp_log_level == 1 && isatty(STDERR_FILENO)) fputc('\n', stderr); /* end the progress line */
     tp_model_params_of(r->model)->theta = ev.lam;
     obs o;
+    const int had_ref = b->have_ref;
     if ((rc = observe(b, ev.x, ev.dEdl, &o)) != TP_OK) { tp_event_clear(&ev); return rc; }
     cJSON *e = cJSON_CreateObject();
     cJSON_AddItemToArray(b->events, e);
@@ -231,6 +333,10 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     cJSON_AddNumberToObject(e, "K_hat_medial", o.K_med);
     cJSON_AddNumberToObject(e, "kappa_hat_medial", o.kappa_med);
     cJSON_AddNumberToObject(e, "M_hat", o.M);
+    if (b->curv) {
+        cJSON_AddNumberToObject(e, "kappa_thth_inner", o.kthth_inner);
+        if (had_ref) cJSON_AddNumberToObject(e, "theta_w_deg", o.theta_w / DEG);
+    }
     cJSON_AddNumberToObject(e, "neg_before", ev.neg_before);
     cJSON_AddNumberToObject(e, "neg_after", ev.neg_after);
     cJSON_AddNumberToObject(e, "multiplicity", ev.multiplicity);
@@ -257,6 +363,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
            id, kind == TP_EVENT_FOLD ? "fold" : "bifurcation", ev.lam / DEG, o.K_lids, o.K_med, o.M,
            ev.neg_before, ev.neg_after);
     const int instability = ev.neg_after > ev.neg_before || kind == TP_EVENT_FOLD;
+    /* The first instability's located state is theta_w's reference (kappa_w);
+     * the mark lets a resume find it again (modes/event_NN.vtu). */
+    if (instability && *nfirst == 0) {
+        cJSON_AddBoolToObject(e, "first_instability", 1);
+        if (b->curv && (rc = set_reference(b, ev.x)) != TP_OK) { tp_event_clear(&ev); return rc; }
+    }
     const char *cls = kind == TP_EVENT_FOLD ? "fold" : (instability ? "secondary bifurcation" : "restabilisation");
     /* Switch only off a stable branch: past an event on an already unstable
      * one the other negative directions remain, and no stable state is near. */
@@ -329,8 +441,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
             cJSON_AddNumberToObject(sw, "torque_drop", drop);
             cJSON_AddNumberToObject(sw, "lambda", os.lambda);
             cJSON_AddNumberToObject(sw, "A", os.A);
+            if (b->curv && b->have_ref) {
+                cJSON_AddNumberToObject(sw, "kappa_thth_inner", os.kthth_inner);
+                cJSON_AddNumberToObject(sw, "theta_w_deg", os.theta_w / DEG);
+            }
             if (os.folded || drop > 0.05) cls = (*nfirst == 0) ? "collapse" : "kink";
-            else if (*nfirst == 0) cls = "wrinkling";
+            else if (*nfirst == 0) cls = "wrinkling", b->sinus = 1;
             else if ((*lam_prev_lambda > 0 && os.lambda > 0 && fabs(os.lambda / *lam_prev_lambda - 1) > 0.15) || os.multi)
                 cls = "multi-wavelength";
             if (os.lambda > 0) *lam_prev_lambda = os.lambda;
@@ -350,21 +466,24 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     /* Theory beside the measurement, for the first instability. */
     if (instability && *nfirst == 1) {
         cJSON *th = cJSON_AddObjectToObject(e, "theory");
+        const double Mt = b->ye * b->on.tft_M_w, Mq = b->ye * b->on.qiu_M_w; /* units of E t R^2 */
         cJSON_AddNumberToObject(th, "tft_K_hat_w", b->on.tft_K_w);
-        cJSON_AddNumberToObject(th, "tft_M_hat_w", b->on.tft_M_w);
+        cJSON_AddNumberToObject(th, "tft_M_hat_w", Mt);
         cJSON_AddNumberToObject(th, "tft_nc_K_hat_w", b->on.tft_nc_K_w);
         cJSON_AddNumberToObject(th, "qiu_kappa_hat_w", b->on.qiu_kappa_w);
         cJSON_AddNumberToObject(th, "qiu_K_hat_w", b->on.qiu_K_w);
-        cJSON_AddNumberToObject(th, "qiu_M_hat_w", b->on.qiu_M_w);
+        cJSON_AddNumberToObject(th, "qiu_M_hat_w", Mq);
         cJSON_AddNumberToObject(th, "rel_K_medial_vs_qiu", rel(o.K_med, b->on.qiu_K_w));
         cJSON_AddNumberToObject(th, "rel_K_medial_vs_tft", rel(o.K_med, b->on.tft_K_w));
-        cJSON_AddNumberToObject(th, "rel_M_vs_tft", rel(o.M, b->on.tft_M_w));
-        cJSON_AddNumberToObject(th, "rel_M_vs_qiu", rel(o.M, b->on.qiu_M_w));
+        cJSON_AddNumberToObject(th, "rel_M_vs_tft", rel(o.M, Mt));
+        cJSON_AddNumberToObject(th, "rel_M_vs_qiu", rel(o.M, Mq));
         cJSON *res = cJSON_GetObjectItem(r->summary, "results");
         cJSON_AddNumberToObject(res, "K_hat_w_medial", o.K_med);
         cJSON_AddNumberToObject(res, "K_hat_w_lids", o.K_lids);
         cJSON_AddNumberToObject(res, "M_hat_w", o.M);
-        cJSON_AddNumberToObject(res, "theta_w_deg", ev.lam / DEG);
+        /* the lid target angle of the onset (not the SI's wrinkle extent
+         * theta_w: that is theta_w_deg_at_K and the branch.csv column) */
+        cJSON_AddNumberToObject(res, "theta_onset_deg", ev.lam / DEG);
     }
     tp_log(1, "tubepath: event %d classified: %s\n", id, cls);
     tp_event_clear(&ev);
@@ -398,6 +517,48 @@ static void progress(bend *b, const char *label, const tp_cont_point *pt, const 
         fprintf(stderr, "\r  [%s] step %d  theta %.3f deg  K_hat %.5f  M_hat %.5f  events %d  ~%.0f s left   ",
                 label, b->step, th, o->K_lids, o->M, b->nevent, left > 0 ? left : 0);
     }
+}
+
+/* On resume past the first instability: theta_w's reference again, from
+ * the event's state as written (the points of modes/event_NN.vtu, exact to
+ * the bit), and whether b1 is the sinusoidal branch. The file name is built
+ * from the event id, not read from events.json. */
+static int resume_reference(bend *b)
+{
+    tp_run *r = b->r;
+    const cJSON *e = NULL, *it;
+    cJSON_ArrayForEach(it, b->events) {
+        if (cJSON_IsTrue(cJSON_GetObjectItem(it, "first_instability"))) { e = it; break; }
+    }
+    const cJSON *id = cJSON_GetObjectItem(e, "id");
+    if (!e || !cJSON_IsNumber(id) || !(id->valuedouble >= 1 && id->valuedouble <= cJSON_GetArraySize(b->events))) {
+        tp_error_set(TP_ERR_INPUT, "--resume %s: the checkpoint is past the first instability, but events.json "
+                     "marks none (\"first_instability\"): theta_w's reference curvature (analysis.curvature) "
+                     "cannot be recomputed; rerun from the start", r->dir);
+        return TP_ERR_INPUT;
+    }
+    const cJSON *cls = cJSON_GetObjectItem(e, "classification");
+    b->sinus = cJSON_IsString(cls) && !strcmp(cls->valuestring, "wrinkling");
+    char f[64], p[1200];
+    snprintf(f, sizeof f, "modes/event_%02d.vtu", (int)id->valuedouble);
+    int rc = tp_run_path(r, f, p, sizeof p);
+    if (rc) return rc;
+    double *x = tp_malloc(sizeof(double) * 3 * r->mesh->nv);
+    if (!x) return TP_ERR_NOMEM;
+    if (access(p, F_OK) != 0) {
+        tp_error_set(TP_ERR_INPUT, "--resume %s: %s is missing: it holds the first instability's state, from "
+                     "which theta_w's reference curvature (analysis.curvature) is recomputed; without it the "
+                     "resumed rows would differ: rerun from the start", r->dir, f);
+        rc = TP_ERR_INPUT;
+    } else if ((rc = tp_vtu_read_points(p, r->mesh->nv, x)) != TP_OK) {
+        char why[600];
+        snprintf(why, sizeof why, "%s", tp_error_msg());
+        tp_error_set(rc, "--resume %s: the first instability's state: %s", r->dir, why);
+    } else {
+        rc = set_reference(b, x);
+    }
+    free(x);
+    return rc;
 }
 
 int tp_scene_bend(tp_run *r)
@@ -458,8 +619,27 @@ int tp_scene_bend(tp_run *r)
     b.ops = tp_tube_ops(&b.tc);
     b.nev = cs->eigen_on ? (cs->nev > MAXEV ? MAXEV : cs->nev) : 0;
     b.p_hat = par->p * r->R_p;
+    b.curv = cs->curvature_on;
     const double alpha_R = r->u.alpha / r->R_p; /* alpha ~ t / R with the pressurized radius */
-    if ((rc = tp_theory_onset_compute(b.p_hat, alpha_R, &b.on)) != TP_OK) return rc;
+    /* The ramp's tangent modulus at the target pressure (the paper's SI:
+     * "the resulting d eps/dp for each pressure is inserted in eqs. E_eff,
+     * nu_eff"): the stiffness of the lattice at the pressure the tube is
+     * bent at. On resume it comes back with the saved pressure_ramp. */
+    const cJSON *yv = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(r->summary, "pressure_ramp"),
+                                                              "effective_moduli"), "Y_eff_over_Y_at_target");
+    const int have_ye = cJSON_IsNumber(yv) && isfinite(yv->valuedouble) && yv->valuedouble > 0;
+    b.ye = 1;
+    if (cs->p_hat_basis == TP_PBASIS_E_EFF) {
+        if (!have_ye) {
+            tp_error_set(TP_ERR_INPUT, "analysis.p_hat_basis = E_eff: the pressure ramp gave no effective modulus "
+                         "E_eff (see the warnings); set analysis.p_hat_basis = E");
+            rc = TP_ERR_INPUT;
+            goto out;
+        }
+        b.ye = yv->valuedouble;
+    }
+    const double p_th = b.p_hat / b.ye, alpha_th = alpha_R / sqrt(b.ye);
+    if ((rc = tp_theory_onset_compute(p_th, alpha_th, &b.on)) != TP_OK) goto out;
     b.co = (tp_cont_opts){ .ds0 = cs->ds0 * DEG * M_SQRT2, .ds_min = cs->ds_min * DEG * M_SQRT2,
                            .ds_max = cs->ds_max * DEG * M_SQRT2, .lam_min = -10 * DEG,
                            .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 15, .corr_target = 6,
@@ -468,20 +648,26 @@ int tp_scene_bend(tp_run *r)
     cJSON *res = saved ? cJSON_DetachItemFromObject(saved, "results") : NULL;
     if (res) cJSON_AddItemToObject(r->summary, "results", res);
     else res = cJSON_AddObjectToObject(r->summary, "results");
-    cJSON_DeleteItemFromObject(res, "theory"); /* recomputed below, identically */
-    cJSON_DeleteItemFromObject(res, "p_hat");
-    cJSON_DeleteItemFromObject(res, "R_pressurized");
-    cJSON_DeleteItemFromObject(res, "L_pressurized");
+    static const char *const recomputed[] = { "theory", "p_hat", "p_hat_eff", "p_hat_basis", "R_pressurized",
+                                              "L_pressurized" };
+    for (size_t i = 0; i < sizeof recomputed / sizeof recomputed[0]; i++) /* below, identically */
+        cJSON_DeleteItemFromObject(res, recomputed[i]);
     cJSON_AddNumberToObject(res, "p_hat", b.p_hat);
+    if (have_ye) cJSON_AddNumberToObject(res, "p_hat_eff", b.p_hat / yv->valuedouble);
+    cJSON_AddStringToObject(res, "p_hat_basis", cs->p_hat_basis == TP_PBASIS_E_EFF ? "E_eff" : "E");
     cJSON_AddNumberToObject(res, "R_pressurized", r->R_p);
     cJSON_AddNumberToObject(res, "L_pressurized", r->L_p);
     cJSON *tho = cJSON_AddObjectToObject(res, "theory");
     cJSON_AddNumberToObject(tho, "alpha", alpha_R);
+    cJSON_AddStringToObject(tho, "basis", cs->p_hat_basis == TP_PBASIS_E_EFF ? "E_eff" : "E");
+    cJSON_AddNumberToObject(tho, "Y_eff_over_Y", b.ye);
+    cJSON_AddNumberToObject(tho, "p_hat_used", p_th);
+    cJSON_AddNumberToObject(tho, "alpha_used", alpha_th);
     cJSON_AddNumberToObject(tho, "tft_K_hat_w", b.on.tft_K_w);
-    cJSON_AddNumberToObject(tho, "tft_M_hat_w", b.on.tft_M_w);
+    cJSON_AddNumberToObject(tho, "tft_M_hat_w", b.ye * b.on.tft_M_w);
     cJSON_AddNumberToObject(tho, "qiu_kappa_hat_w", b.on.qiu_kappa_w);
     cJSON_AddNumberToObject(tho, "qiu_K_hat_w", b.on.qiu_K_w);
-    cJSON_AddNumberToObject(tho, "qiu_M_hat_w", b.on.qiu_M_w);
+    cJSON_AddNumberToObject(tho, "qiu_M_hat_w", b.ye * b.on.qiu_M_w);
     cJSON_AddNumberToObject(tho, "lambda_sw", b.on.lambda_sw);
     b.events = cJSON_CreateArray();
     if (r->resume) {
@@ -514,6 +700,13 @@ int tp_scene_bend(tp_run *r)
     b.ws = tp_wrinkle_ws_create();
     b.isect = tp_isect_create(r->mesh);
     b.Nzz = tp_malloc(sizeof(double) * r->mesh->nv);
+    if (b.curv) {
+        b.kth = tp_malloc(sizeof(double) * r->mesh->nv);
+        b.kref = tp_malloc(sizeof(double) * r->mesh->nv);
+        b.axt = tp_malloc(sizeof(double) * 3 * r->mesh->nring);
+        if (!b.kth || !b.kref || !b.axt) { rc = TP_ERR_NOMEM; goto out; }
+    }
+    if (b.curv && r->resume && ck.nfirst > 0 && b.prof && (rc = resume_reference(&b)) != TP_OK) goto out;
     char dirs[1200];
     tp_run_path(r, "modes", dirs, sizeof dirs);
     mkdir(dirs, 0777);
@@ -647,5 +840,8 @@ out:
     tp_wrinkle_ws_free(&b.ws);
     tp_isect_free(&b.isect);
     free(b.Nzz);
+    free(b.kth);
+    free(b.kref);
+    free(b.axt);
     return rc;
 }
