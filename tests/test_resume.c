@@ -1,6 +1,7 @@
 /* test_resume.c - nothing lost, and the same numbers whatever the threads:
  *  - a bending run killed with SIGKILL after a few rows and resumed with
- *    tp_run_resume gives the rows of an uninterrupted run;
+ *    tp_run_resume gives the rows of an uninterrupted run, also when the
+ *    checkpoint slot its .json does not name holds a half-written state;
  *  - SIGTERM stops a run cleanly after a checkpoint (status "interrupted",
  *    exit status 128 + 15), and it resumes to the same rows;
  *  - the same run with 1 and 2 OpenMP threads gives the same rows;
@@ -112,14 +113,12 @@ static int run_ini_and_signal(const char *dir, const char *body, int sig, long r
     return st;
 }
 
-/* Settled: a kill between the two checkpoint files leaves a pair the resume
- * refuses ("checkpoint.bin does not belong to checkpoint.json"), and the
- * unsettled kill hit that window in about a third of the runs once the rows
- * took a little longer; a test of that case belongs with a writer that
- * keeps the previous pair until the new one is whole. */
+/* Unsettled: the kill comes as soon as the row is in branch.csv, which is
+ * just before that row's checkpoint is written - often between its .bin and
+ * its .json. The writer's two slots keep the previous pair whole there. */
 static int run_and_signal(const char *dir, int sig, long rows)
 {
-    return run_ini_and_signal(dir, resume_ini, sig, rows, 1);
+    return run_ini_and_signal(dir, resume_ini, sig, rows, 0);
 }
 
 typedef struct { int ncol, nrow; char names[64][32]; double v[64][64]; char label[64][32]; } tab;
@@ -174,6 +173,18 @@ static void test_sigkill_resume(void **s)
     assert_int_equal(run_here("build/test-runs/resume-a", 0), 0);
     int st = run_and_signal("build/test-runs/resume-b", SIGKILL, 4);
     assert_true(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL);
+    /* The worst moment, made certain: a kill after the next state's .bin
+     * was written into the free slot but before the .json named it. The
+     * .json still names its own slot, and the resume must not care what
+     * the other one holds. */
+    const char *js = tu_read_file("build/test-runs/resume-b/checkpoint.json");
+    const char *other = strstr(js, "\"checkpoint.1.bin\"") ? "build/test-runs/resume-b/checkpoint.0.bin"
+                                                             : "build/test-runs/resume-b/checkpoint.1.bin";
+    assert_non_null(strstr(js, "\"bin\":"));
+    FILE *f = fopen(other, "w");
+    assert_non_null(f);
+    fputs("TPCKPT1 a half-written state", f);
+    fclose(f);
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-b", &fl), 0);
     same_rows("build/test-runs/resume-a", "build/test-runs/resume-b");

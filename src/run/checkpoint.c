@@ -47,13 +47,36 @@ fail:
     return TP_ERR_IO;
 }
 
+/* The slot the run directory's checkpoint.json names (0 when there is none,
+ * or it names no slot: the next write then goes to slot 1). */
+static int current_slot(tp_run *r)
+{
+    char p[1200];
+    if (tp_run_path(r, "checkpoint.json", p, sizeof p)) { tp_error_clear(); return 0; }
+    FILE *f = fopen(p, "r");
+    if (!f) return 0;
+    char buf[512];
+    int slot = 0;
+    size_t k = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[k] = 0;
+    if (strstr(buf, "\"checkpoint.1.bin\"")) slot = 1;
+    return slot;
+}
+
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm)
 {
     const size_t n = 3 * (size_t)r->mesh->nv;
     char p[1200];
     double t0 = tp_wtime();
     bin_ctx b = { { x, tx, warm }, n };
-    int rc = tp_run_path(r, "checkpoint.bin", p, sizeof p);
+    /* Two slots: the new state goes to the one the current checkpoint.json
+     * does not name, and only then does the .json switch to it (one atomic
+     * rename). A kill at any moment leaves the last complete pair intact. */
+    if (r->ckpt_slot < 0) r->ckpt_slot = current_slot(r);
+    const int slot = !r->ckpt_slot;
+    const char *bin = slot ? "checkpoint.1.bin" : "checkpoint.0.bin";
+    int rc = tp_run_path(r, bin, p, sizeof p);
     if (!rc) rc = tp_write_atomic(p, fill_bin, &b);
     if (rc) return rc;
     const void *const part[3] = { x, tx, warm };
@@ -63,6 +86,7 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     cJSON *j = cJSON_CreateObject();
     cJSON_AddNumberToObject(j, "version", 1);
     cJSON_AddStringToObject(j, "bin_checksum", hs);
+    cJSON_AddStringToObject(j, "bin", bin);
     cJSON_AddNumberToObject(j, "nv", r->mesh->nv);
     cJSON_AddNumberToObject(j, "step", ck->step);
     cJSON_AddNumberToObject(j, "branch", ck->branch);
@@ -85,6 +109,7 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     if (!s) { tp_error_set(TP_ERR_NOMEM, "checkpoint.json: out of memory"); return TP_ERR_NOMEM; }
     rc = tp_run_path(r, "checkpoint.json", p, sizeof p);
     if (!rc) rc = tp_write_text_atomic(p, s);
+    if (!rc) r->ckpt_slot = slot;
     free(s);
     tp_count("checkpoint.writes", 1);
     tp_time_add("checkpoint", tp_wtime() - t0);

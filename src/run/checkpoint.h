@@ -1,12 +1,14 @@
 /* checkpoint.h - checkpoints of a bending run, and what a resumed run needs.
  *
  * After every accepted continuation point the run writes, each atomically
- * (temporary file, fsync, rename), first checkpoint.bin (the state x, the
- * tangent and the eigen warm start, 3 nv doubles each, with a checksum) and
- * then checkpoint.json (the scalars of the continuation and of the scene,
- * the rows and events written so far, the checksum of the .bin, and a copy
- * of the summary built so far). A run killed at any moment leaves a
- * consistent pair: the .json names the checksum of the .bin it belongs to.
+ * (temporary file, fsync, rename), first checkpoint.N.bin (the state x, the
+ * tangent and the eigen warm start, 3 nv doubles each) into the slot N of
+ * the two that the current checkpoint.json does not name, and then
+ * checkpoint.json (the scalars of the continuation and of the scene, the
+ * rows and events written so far, the slot and checksum of its .bin, and a
+ * copy of the summary built so far). A run killed at any moment, even
+ * between the two writes, leaves a consistent pair: the .json only ever
+ * names a complete .bin, which the next checkpoint does not overwrite.
  * `tubepath run --resume DIR` reads the case from DIR/case.json, the pair,
  * truncates branch.csv and events.json to what the checkpoint had seen, and
  * continues; since every computation is deterministic, the resumed rows are

@@ -4,8 +4,10 @@
  * solver), so that the fuzz target fuzz/fuzz_ckpt.c links them alone.
  *
  * Checkpoint format (written by tp_ckpt_write, checkpoint.c):
- *   checkpoint.bin  = "TPCKPT1\0", u64 n = 3 nv (native byte order), then
- *                     x, tx, warm: n doubles each;
+ *   checkpoint.N.bin = "TPCKPT1\0", u64 n = 3 nv (native byte order), then
+ *                     x, tx, warm: n doubles each; N = 0 or 1, the slot
+ *                     named by the .json's "bin" (checkpoint.bin when the
+ *                     .json has no "bin": runs written before the slots);
  *   checkpoint.json = scalars, "label", "summary" (an object) and
  *                     "bin_checksum": FNV-1a 64 of the 3 n doubles as 16
  *                     lowercase hex digits, tying the .json to its .bin.
@@ -206,6 +208,17 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
     if (!j) { tp_error_set(TP_ERR_INPUT, "%s: not valid JSON", pj); return TP_ERR_INPUT; }
     double v[K_N];
     int rc = read_json_scalars(j, pj, nv, v);
+    /* The .bin the .json belongs to: "bin" names one of the two slots the
+     * writer alternates between (absent: the single file of older runs). */
+    const cJSON *bn = cJSON_GetObjectItem(j, "bin");
+    if (!rc && bn) {
+        if (!cJSON_IsString(bn) || (strcmp(bn->valuestring, "checkpoint.0.bin") && strcmp(bn->valuestring, "checkpoint.1.bin"))) {
+            tp_error_set(TP_ERR_INPUT, "%s: key 'bin' must be \"checkpoint.0.bin\" or \"checkpoint.1.bin\"", pj);
+            rc = TP_ERR_INPUT;
+        } else {
+            snprintf(pb, sizeof pb, "%s/%s", dir, bn->valuestring);
+        }
+    }
     const size_t n = 3 * (size_t)nv;
     char *sb = rc ? NULL : slurp(pb, &lb);
     if (!rc && !sb) rc = tp_error_code();

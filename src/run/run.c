@@ -354,6 +354,7 @@ int tp_run_case(const tp_case *c, const tp_run_flags *fl)
 {
     tp_run r;
     memset(&r, 0, sizeof r);
+    r.ckpt_slot = -1;
     r.cs = *c;
     r.flags = *fl;
     r.t_start = tp_wtime();
@@ -372,6 +373,7 @@ int tp_run_resume(const char *dir, const tp_run_flags *fl)
 {
     tp_run r;
     memset(&r, 0, sizeof r);
+    r.ckpt_slot = -1;
     r.flags = *fl;
     r.t_start = tp_wtime();
     r.resume = 1;

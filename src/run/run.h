@@ -48,6 +48,7 @@ typedef struct tp_run {
     double R_p, L_p;    /* pressurized radius and length (central region) after the ramp */
     int resume;         /* continuing from DIR's checkpoint (checkpoint.h) */
     int interrupted;    /* the signal that stopped the run, 0 if none */
+    int ckpt_slot;      /* checkpoint .bin slot the last checkpoint.json names; -1 unknown */
 } tp_run;
 
 /* Entry point of `tubepath run`: validates, builds, runs the scene, writes
