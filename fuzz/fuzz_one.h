@@ -37,7 +37,8 @@
  * a list of "key = value" assignments.
  *
  * A run directory is the input cut at the line FUZZ_CKPT_SEP into
- * checkpoint.json, checkpoint.bin, case.json and branch.csv, in that order
+ * checkpoint.json, checkpoint.bin, case.json, branch.csv and events.json,
+ * in that order
  * (a separator line so that every part stays a contiguous run of bytes for
  * libFuzzer to mutate, and removing one deletes a file or merges two). Parts
  * past the last separator are absent files. A JSON string "#fnv" in
@@ -249,12 +250,12 @@ static inline void fuzz_vtu_one(const char *path, const uint8_t *data, size_t si
 #define FUZZ_CKPT_SEP "\n--TPFUZZ--\n"
 #define FUZZ_CKPT_HASH "\"#fnv\""
 #define FUZZ_CKPT_MAX_NV 4096
-enum { FUZZ_CKPT_NFILES = 4 };
+enum { FUZZ_CKPT_NFILES = 5 };
 static const char *const fuzz_ckpt_files[FUZZ_CKPT_NFILES] = { "checkpoint.json", "checkpoint.bin", "case.json",
-                                                               "branch.csv" };
+                                                               "branch.csv", "events.json" };
 
 /* Bits of fuzz_ckpt_one's result: which readers accepted the directory. */
-enum { FUZZ_CKPT_OK = 1, FUZZ_CASE_OK = 2, FUZZ_CSV_OK = 4 };
+enum { FUZZ_CKPT_OK = 1, FUZZ_CASE_OK = 2, FUZZ_CSV_OK = 4, FUZZ_EVENTS_OK = 8 };
 
 /* One input cut into its files: part[k] of len[k] bytes, or NULL (absent). */
 typedef struct fuzz_rundir {
@@ -375,7 +376,7 @@ static inline int fuzz_ckpt_nv(const fuzz_rundir *d)
     return 1;
 }
 
-static inline int fuzz_ckpt_read_one(const char *dir, const fuzz_rundir *d, size_t size, long *nrows)
+static inline int fuzz_ckpt_read_one(const char *dir, const fuzz_rundir *d, size_t size, long *nrows, int *nevent)
 {
     const int nv = fuzz_ckpt_nv(d);
     const size_t n = 3 * (size_t)nv;
@@ -424,6 +425,7 @@ static inline int fuzz_ckpt_read_one(const char *dir, const fuzz_rundir *d, size
             FUZZ_FAIL("tp_ckpt_read succeeded without a summary object");
         cJSON_Delete(sum);
         *nrows = ck.nrows;
+        *nevent = ck.nevent > 64 ? 64 : ck.nevent;
     }
     for (int k = 0; k < 3; k++) free(a[k]);
     return rc;
@@ -478,7 +480,34 @@ static inline int fuzz_csv_one(const char *dir, const fuzz_rundir *d, size_t siz
     return rc;
 }
 
-/* The three resume readers on the run directory the input encodes, in the
+/* tp_events_read: on error *events untouched; on success an array of
+ * exactly nevent objects numbered 1..nevent, each with a string kind. */
+static inline int fuzz_events_one(const char *dir, size_t size, int nevent)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/events.json", dir);
+    static int sentinel;
+    void *ev = &sentinel;
+    tp_error_clear();
+    int rc = tp_events_read(path, nevent, &ev);
+    fuzz_check_rc("tp_events_read", rc, size);
+    if (rc) {
+        if (ev != &sentinel) FUZZ_FAIL("tp_events_read failed (%d) but set its output", rc);
+        return rc;
+    }
+    cJSON *a = ev;
+    if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) != nevent)
+        FUZZ_FAIL("tp_events_read returned %d events, asked for %d", cJSON_GetArraySize(a), nevent);
+    for (int i = 0; i < nevent; i++) {
+        const cJSON *e = cJSON_GetArrayItem(a, i), *id = cJSON_GetObjectItem(e, "id");
+        if (!cJSON_IsNumber(id) || id->valuedouble != i + 1 || !cJSON_IsString(cJSON_GetObjectItem(e, "kind")))
+            FUZZ_FAIL("tp_events_read accepted event %d without id %d and a kind", i + 1, i + 1);
+    }
+    cJSON_Delete(a);
+    return TP_OK;
+}
+
+/* The four resume readers on the run directory the input encodes, in the
  * order `tubepath run --resume` calls them. Returns the FUZZ_*_OK bits of
  * the readers that accepted it. */
 static inline int fuzz_ckpt_one(const uint8_t *data, size_t size)
@@ -487,8 +516,8 @@ static inline int fuzz_ckpt_one(const uint8_t *data, size_t size)
     char dir[4096];
     fuzz_ckpt_dir_make(&d, dir);
     long nrows = -1;
-    int ok = 0;
-    if (!fuzz_ckpt_read_one(dir, &d, size, &nrows)) ok |= FUZZ_CKPT_OK;
+    int ok = 0, nevent = 2;
+    if (!fuzz_ckpt_read_one(dir, &d, size, &nrows, &nevent)) ok |= FUZZ_CKPT_OK;
     if (!fuzz_case_json_one(dir, size)) ok |= FUZZ_CASE_OK;
     if (nrows < 0) {
         nrows = 0;
@@ -496,6 +525,7 @@ static inline int fuzz_ckpt_one(const uint8_t *data, size_t size)
         nrows /= 2;
     }
     if (!fuzz_csv_one(dir, &d, size, nrows)) ok |= FUZZ_CSV_OK;
+    if (!fuzz_events_one(dir, size, nevent)) ok |= FUZZ_EVENTS_OK;
     fuzz_ckpt_dir_remove(dir);
     return ok;
 }

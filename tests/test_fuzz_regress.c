@@ -5,8 +5,8 @@
  * Inputs: fuzz/corpus_case (plus cases/ and tests/cases_bad/, the case
  * fuzzer's other seeds) through tp_case_read and tp_case_set; fuzz/corpus_vtu
  * through tp_vtu_read_mesh and tp_vtu_read_points; fuzz/corpus_ckpt (run
- * directories, fuzz_one.h) through tp_ckpt_read, tp_case_json_read and
- * tp_csv_truncate; fuzz/crashes/<target>-* through the readers of that
+ * directories, fuzz_one.h) through tp_ckpt_read, tp_case_json_read,
+ * tp_csv_truncate and tp_events_read; fuzz/crashes/<target>-* through the readers of that
  * target (any other name through all of them). Every
  * call must return TP_OK or an error code with a non-empty message, never
  * crash; the normal `make test` also runs this under ASan and UBSan.
@@ -90,8 +90,8 @@ static int replay_dir_ckpt(const char *dir, int kind, int accept)
         if (k & REPLAY_VTU) fuzz_vtu_one(path, data, size);
         if (k & REPLAY_CKPT) {
             int ok = fuzz_ckpt_one(data, size);
-            if (accept && ok != (FUZZ_CKPT_OK | FUZZ_CASE_OK | FUZZ_CSV_OK))
-                fail_msg("%s: not accepted by every resume reader (bits %d of 7)", path, ok);
+            if (accept && ok != (FUZZ_CKPT_OK | FUZZ_CASE_OK | FUZZ_CSV_OK | FUZZ_EVENTS_OK))
+                fail_msg("%s: not accepted by every resume reader (bits %d of 15)", path, ok);
         }
         free(data);
         free(names[i]);

@@ -34,6 +34,14 @@
  * written in modes/event_NN.vtu (bit for bit: %.17g), so resumed rows are
  * those of an uninterrupted run; a resume without that file fails.
  *
+ * Profiles (analysis.profiles): before each row of branch.csv goes out,
+ * profiles/row_NNNN.csv (per ring: s, K_hat, R_y) and, when the wrinkle
+ * region has the 8 rings tp_geom_wrinkles needs, spectrum_NNNN.csv (its
+ * power spectrum), NNNN the row's 0-based index in branch.csv. Written
+ * before the row, so that a kill between the two leaves a file the resumed
+ * run rewrites (same index, same state) rather than a row without one. A
+ * row whose state folded has no profile (the axis is not defined).
+ *
  * Theory basis (analysis.p_hat_basis): with E_eff, every dimensionless group
  * of the theory that carries the modulus uses Y_eff = E_eff t, the tangent
  * modulus of this run's ramp at the target pressure (pressurize.c):
@@ -95,6 +103,8 @@ typedef struct bend {
     int have_ref;      /* kref holds the first instability's located state */
     int sinus;         /* the first instability was wrinkling: b1 is the sinusoidal branch */
     double ye;         /* Y_eff / Y of the theory basis (1 with analysis.p_hat_basis = E) */
+    int profiles;      /* analysis.profiles: profiles/row_NNNN.csv per row */
+    long rows0;        /* rows branch.csv held before this process (resume) */
 } bend;
 
 /* kappa_thth of x into kth, about the medial axis b->prof holds for x:
@@ -230,6 +240,88 @@ static void note_sinusoidal(bend *b, const obs *o, double tw_tft)
     if (tw_tft > 0) cJSON_AddNumberToObject(t, "rel_vs_tft", rel(o->theta_w, tw_tft));
 }
 
+/* One profiles/ file: either the per-ring profile (sp NULL) or the
+ * spectrum. Lengths in R0 (internal units), K_hat = K R with R the
+ * pressurized radius, as in branch.csv. The DC bin is left out: the signal
+ * is detrended, and its wavelength would be infinite. */
+typedef struct prof_file {
+    const char *path;
+    const tp_geom_profile *p;
+    const tp_wrinkle_spec *sp;
+    double R;
+} prof_file;
+
+static int fill_prof(FILE *f, void *ctx)
+{
+    const prof_file *pf = ctx;
+    if (!pf->sp) {
+        const tp_geom_profile *p = pf->p;
+        fputs("ring,s,K_hat,R_y\n", f);
+        for (int i = 0; i < p->n; i++) {
+            const double K = p->K[i] * pf->R;
+            if (!isfinite(p->s[i]) || !isfinite(K) || !isfinite(p->Rin[i])) {
+                tp_error_set(TP_ERR_NUMERIC, "%s: ring %d: non-finite profile value", pf->path, i);
+                return TP_ERR_NUMERIC;
+            }
+            fprintf(f, "%d,%.17g,%.17g,%.17g\n", i, p->s[i], K, p->Rin[i]);
+        }
+    } else {
+        const tp_wrinkle_spec *sp = pf->sp;
+        fputs("f,wavelength,power\n", f);
+        for (int j = 1; j < sp->nf; j++) {
+            if (!(sp->f[j] > 0) || !isfinite(sp->f[j]) || !isfinite(sp->P[j])) {
+                tp_error_set(TP_ERR_NUMERIC, "%s: bin %d: non-finite or zero frequency or power", pf->path, j);
+                return TP_ERR_NUMERIC;
+            }
+            fprintf(f, "%.17g,%.17g,%.17g\n", sp->f[j], 1.0 / sp->f[j], sp->P[j]);
+        }
+    }
+    if (ferror(f)) {
+        tp_error_set(TP_ERR_IO, "%s: write failed", pf->path);
+        return TP_ERR_IO;
+    }
+    return TP_OK;
+}
+
+/* profiles/row_NNNN.csv and spectrum_NNNN.csv of row `row` from b->prof,
+ * which observe() has just filled for this row's state. The spectrum is
+ * computed again (one FFT, against a Newton solve per row) rather than
+ * kept from observe(): the workspace's arrays live only until its next
+ * use, and observe() also runs on states that are not rows. */
+static int write_profiles(bend *b, long row)
+{
+    tp_run *r = b->r;
+    const double t0 = tp_wtime();
+    char name[64], p[1200];
+    snprintf(name, sizeof name, "profiles/row_%04ld.csv", row);
+    int rc = tp_run_path(r, name, p, sizeof p);
+    prof_file pf = { .path = p, .p = b->prof, .R = r->R_p };
+    if (!rc) rc = tp_write_atomic(p, fill_prof, &pf);
+    int nw = !rc;
+    if (!rc) {
+        tp_geom_opts go;
+        tp_geom_opts_default(&go);
+        tp_wrinkle_opts wo;
+        tp_wrinkle_opts_default(&wo);
+        tp_wrinkle_out wr;
+        tp_wrinkle_spec sp;
+        rc = tp_geom_wrinkles(b->prof, go.end_frac, b->ws, &wo, &wr, &sp);
+        if (rc == TP_ERR_INPUT) {
+            /* fewer than 8 rings between the end cuts: no spectrum (README) */
+            tp_error_clear();
+            rc = TP_OK;
+        } else if (!rc) {
+            snprintf(name, sizeof name, "profiles/spectrum_%04ld.csv", row);
+            pf.sp = &sp;
+            if (!(rc = tp_run_path(r, name, p, sizeof p))) rc = tp_write_atomic(p, fill_prof, &pf);
+            nw += !rc;
+        }
+    }
+    tp_count("profiles.writes", nw);
+    tp_time_add("output.profiles", tp_wtime() - t0);
+    return rc;
+}
+
 static int write_row(bend *b, const char *label, const double *x, const tp_cont_point *pt, const obs *o)
 {
     tp_run *r = b->r;
@@ -262,6 +354,10 @@ static int write_row(bend *b, const char *label, const double *x, const tp_cont_
     v[k++] = pt->ds / (M_SQRT2 * DEG);
     v[k++] = pt->res;
     v[k++] = tp_wtime() - r->t_start;
+    if (b->profiles && !o->folded) {
+        int rc = write_profiles(b, b->rows0 + tp_csv_nrows(b->csv));
+        if (rc) return rc;
+    }
     tp_count("bend.rows", 1);
     return tp_csv_row_mixed(b->csv, label, v);
 }
@@ -620,6 +716,8 @@ int tp_scene_bend(tp_run *r)
     b.nev = cs->eigen_on ? (cs->nev > MAXEV ? MAXEV : cs->nev) : 0;
     b.p_hat = par->p * r->R_p;
     b.curv = cs->curvature_on;
+    b.profiles = cs->profiles_on;
+    b.rows0 = r->resume ? ck.nrows : 0;
     const double alpha_R = r->u.alpha / r->R_p; /* alpha ~ t / R with the pressurized radius */
     /* The ramp's tangent modulus at the target pressure (the paper's SI:
      * "the resulting d eps/dp for each pressure is inserted in eqs. E_eff,
@@ -674,22 +772,9 @@ int tp_scene_bend(tp_run *r)
         /* The events the checkpoint had seen; a later one is located again. */
         char p[1200];
         if (!(rc = tp_run_path(r, "events.json", p, sizeof p))) {
-            FILE *f = fopen(p, "r");
-            char *buf = NULL;
-            size_t cap = 0;
-            if (f) {
-                ssize_t k = getdelim(&buf, &cap, '\0', f);
-                fclose(f);
-                cJSON *old = k > 0 ? cJSON_Parse(buf) : NULL;
-                for (int i = 0; old && i < ck.nevent && i < cJSON_GetArraySize(old); i++)
-                    cJSON_AddItemToArray(b.events, cJSON_Duplicate(cJSON_GetArrayItem(old, i), 1));
-                cJSON_Delete(old);
-            }
-            free(buf);
-            if (cJSON_GetArraySize(b.events) != ck.nevent) {
-                tp_error_set(TP_ERR_INPUT, "%s: holds fewer events than the checkpoint saw (%d)", p, ck.nevent);
-                rc = TP_ERR_INPUT;
-            }
+            cJSON_Delete(b.events);
+            b.events = NULL;
+            rc = tp_events_read(p, ck.nevent, (void **)&b.events);
         }
         if (!rc && !(rc = tp_run_path(r, "branch.csv", p, sizeof p))) rc = tp_csv_truncate(p, ck.nrows);
         b.nevent = ck.nevent;
@@ -712,6 +797,10 @@ int tp_scene_bend(tp_run *r)
     mkdir(dirs, 0777);
     tp_run_path(r, "states", dirs, sizeof dirs);
     mkdir(dirs, 0777);
+    if (b.profiles) {
+        tp_run_path(r, "profiles", dirs, sizeof dirs);
+        mkdir(dirs, 0777);
+    }
     if (!b.events || !b.prof || !b.ws || !b.isect || !b.Nzz || (rc = open_csv(&b, r->resume)) != TP_OK) {
         rc = rc ? rc : TP_ERR_NOMEM;
         goto out;

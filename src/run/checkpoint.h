@@ -52,6 +52,12 @@ int tp_case_json_read(const char *dir, tp_case *c);
  * bytes up to and including its (nrows + 1)-th newline. A file with fewer
  * lines is TP_ERR_INPUT and stays as it was. */
 int tp_csv_truncate(const char *path, long nrows);
+/* The first nevent entries of the events file at path (a JSON array of
+ * objects, each with a numeric "id" equal to its position + 1 and a string
+ * "kind"), as a new cJSON array in *events (caller owns). TP_ERR_INPUT naming
+ * the file when it is missing, not such an array, or holds fewer entries;
+ * *events is untouched on error. */
+int tp_events_read(const char *path, int nevent, void **events);
 
 /* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row. */
 extern volatile int tp_stop_signal;

@@ -355,3 +355,48 @@ int tp_csv_truncate(const char *path, long nrows)
     free(s);
     return rc;
 }
+
+int tp_events_read(const char *path, int nevent, void **events)
+{
+    if (nevent < 0) {
+        tp_error_set(TP_ERR_INPUT, "%s: the checkpoint counts %d events", path, nevent);
+        return TP_ERR_INPUT;
+    }
+    size_t n;
+    char *sj = slurp(path, &n);
+    if (!sj) return tp_error_code();
+    cJSON *j = cJSON_ParseWithLength(sj, n);
+    free(sj);
+    int rc = TP_OK;
+    if (!cJSON_IsArray(j)) {
+        tp_error_set(TP_ERR_INPUT, "%s: not a JSON array of events", path);
+        rc = TP_ERR_INPUT;
+    } else if (cJSON_GetArraySize(j) < nevent) {
+        tp_error_set(TP_ERR_INPUT, "%s: holds %d events, the checkpoint saw %d", path, cJSON_GetArraySize(j), nevent);
+        rc = TP_ERR_INPUT;
+    }
+    for (int i = 0; !rc && i < nevent; i++) {
+        const cJSON *e = cJSON_GetArrayItem(j, i), *id = cJSON_GetObjectItem(e, "id"), *kind = cJSON_GetObjectItem(e, "kind");
+        if (!cJSON_IsObject(e) || !cJSON_IsNumber(id) || id->valuedouble != i + 1 || !cJSON_IsString(kind)) {
+            tp_error_set(TP_ERR_INPUT, "%s: event %d is not an object with \"id\": %d and a \"kind\"", path, i + 1, i + 1);
+            rc = TP_ERR_INPUT;
+        }
+    }
+    cJSON *out = NULL;
+    if (!rc && !(out = cJSON_CreateArray())) {
+        tp_error_set(TP_ERR_NOMEM, "%s: out of memory", path);
+        rc = TP_ERR_NOMEM;
+    }
+    for (int i = 0; !rc && i < nevent; i++) {
+        cJSON *d = cJSON_Duplicate(cJSON_GetArrayItem(j, i), 1);
+        if (!d || !cJSON_AddItemToArray(out, d)) {
+            cJSON_Delete(d);
+            tp_error_set(TP_ERR_NOMEM, "%s: out of memory", path);
+            rc = TP_ERR_NOMEM;
+        }
+    }
+    cJSON_Delete(j);
+    if (rc) { cJSON_Delete(out); return rc; }
+    *events = out;
+    return TP_OK;
+}
