@@ -1,10 +1,15 @@
 #!/bin/sh
 # test_tools.sh - the plotting and sweep tools (tools/plot.py, tools/collect.py, tools/sweep,
-# src/cli/cmd_plot.c) on a synthetic run directory written here by hand.
+# src/cli/cmd_plot.c) on a synthetic run directory written here by hand, and on a small real
+# bending run when a tubepath binary is at hand.
 #
 # Checks:
 #  - plot.py writes torque, wrinkles, eigen, nz, pressure and modes_01 PNGs (PNG magic bytes),
 #    and onset.png across two runs;
+#  - with $TP_BIN, a small real bending run (wrinkling and a switch) writes profiles/ with
+#    the documented columns and one row per ring, agreeing with branch.csv and with the
+#    spectrum's frequency grid (details at the check), and plot.py draws ry.png and the
+#    curvature maps of its two states; a corrupt profile is reported by name;
 #  - its theory agrees with closed forms: Qiu's onset at p = 0 is kappa_w = 1.320 alpha
 #    (NOTES.md, eq. kappa_w; 1e-3 is the rounding of the quoted 1.320), TFT's torque is
 #    continuous at K = p/2 (pi p/2) and tends to pi p as K grows (at K = 1e4 p the deficit is
@@ -19,7 +24,7 @@
 #  - tp_cmd_plot (compiled here with a tiny driver, if gcc exists) finds tools/ through
 #    ../share/tubepath/tools next to the executable and through $TUBEPATH_TOOLS, and passes
 #    the script's exit status through.
-# Exit status 0 when every check passes; each failure is printed. Runs in about 10-15 s.
+# Exit status 0 when every check passes; each failure is printed. Runs in about 20 s.
 set -u
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PY=/usr/bin/python3
@@ -153,6 +158,91 @@ else
     echo "skip: no usable tubepath binary for the theory cross-check"
 fi
 
+# ---- a real bending run: profiles/ on disk, ry.png and the curvature maps -------------------
+# L = 3 R0, edge 0.3 R0 (13 rings of 20): the wrinkling bifurcation at step 12, the switch onto
+# b1, 15 steps in about 5 s. Its states (event_01_switched, state_final) carry
+# gaussian_curvature.
+B="$T/bend"
+if [ -x "$BIN" ]; then
+    cat > "$T/bend.ini" <<EOF
+[geometry]
+L_over_R0 = 3
+[mesh]
+edge = 0.3
+[material]
+alpha = 0.03
+[pressure]
+p_hat = 0.1
+steps = 2
+[protocol]
+scene = bend
+ds0 = 2
+ds_max = 2
+max_steps = 15
+[analysis]
+nev = 1
+event_tol = 1e-3
+[output]
+dir = $B
+EOF
+    if OMP_NUM_THREADS=1 "$BIN" run "$T/bend.ini" --quiet > "$T/out" 2>&1; then
+        ok "a small bending run"
+        # Against the run's own numbers:
+        #  - row_0000.csv has the columns ring, s, K_hat, R_y and one line per ring
+        #    (summary.json mesh.rings), rings 0.., s[0] = 0 and s increasing; every row of
+        #    branch.csv has its row_NNNN.csv, and profiles.writes counts two files a row;
+        #  - the last row's K_hat averaged over the central rings (tp_geom_axis: |i - (n-1)/2|
+        #    <= 0.1 (n-1)/2, interior) is branch.csv's K_hat_medial: the same doubles, printed
+        #    with %.17g both ways, so 1e-12;
+        #  - spectrum_0000.csv has f, wavelength, power at bins j = 1 .. nfft/2, nfft = 4 m with
+        #    m the rings with s in [0.1 S, 0.9 S], f_j = j / (nfft ds), ds = (s_last - s_first)
+        #    / (m - 1) over those rings: f_1 to 1e-12 relative (the same s, round-tripped), and
+        #    f_j = j f_1, f wavelength = 1 to 1e-14 (a few roundings).
+        if $PY - "$B" <<'PYEOF'
+import csv, json, os, sys
+R = sys.argv[1]
+s = json.load(open(f"{R}/summary.json"))
+br = list(csv.DictReader(open(f"{R}/branch.csv")))
+prof = lambda k: list(csv.DictReader(open(f"{R}/profiles/row_{k:04d}.csv")))
+p0 = prof(0)
+assert list(p0[0].keys()) == ["ring", "s", "K_hat", "R_y"], list(p0[0].keys())
+assert len(p0) == s["mesh"]["rings"], (len(p0), s["mesh"]["rings"])
+assert [int(r["ring"]) for r in p0] == list(range(len(p0)))
+sv = [float(r["s"]) for r in p0]
+assert sv[0] == 0 and all(b > a for a, b in zip(sv, sv[1:]))
+have = sorted(x for x in os.listdir(f"{R}/profiles") if x.startswith("row_"))
+assert have == [f"row_{k:04d}.csv" for k in range(len(br))], have
+assert s["counters"]["profiles.writes"] == 2 * len(br), s["counters"]["profiles.writes"]
+pl = prof(len(br) - 1)
+n = len(pl)
+c = (n - 1) / 2
+cen = [float(r["K_hat"]) for i, r in enumerate(pl) if abs(i - c) <= 0.1 * c + 1e-12 and 0 < i < n - 1]
+K = sum(cen) / len(cen)
+assert abs(K / float(br[-1]["K_hat_medial"]) - 1) < 1e-12, (K, br[-1]["K_hat_medial"])
+sp = list(csv.DictReader(open(f"{R}/profiles/spectrum_0000.csv")))
+assert list(sp[0].keys()) == ["f", "wavelength", "power"]
+reg = [x for x in sv if 0.1 * sv[-1] <= x <= 0.9 * sv[-1]]
+m = len(reg)
+assert len(sp) == 2 * m, (len(sp), m)
+f1 = (m - 1) / (4 * m * (reg[-1] - reg[0]))
+assert abs(float(sp[0]["f"]) / f1 - 1) < 1e-12, (sp[0]["f"], f1)
+for j, r in enumerate(sp, start=1):
+    f, w, P = float(r["f"]), float(r["wavelength"]), float(r["power"])
+    assert abs(f / (j * float(sp[0]["f"])) - 1) < 1e-14 and abs(f * w - 1) < 1e-14 and P >= 0
+PYEOF
+        then ok "profiles/: columns, nring rows, a file per row, K_hat against branch.csv, spectrum grid"
+        else fail "profiles/ content"; fi
+        if $PY "$ROOT/tools/plot.py" --quiet "$B" > "$T/out" 2>&1; then
+            for f in ry curvature_event_01_switched curvature_state_final; do
+                if is_png "$B/$f.png"; then ok "bending run: $f.png is a PNG"
+                else fail "bending run: $f.png missing or not a PNG"; fi
+            done
+        else fail "plot.py on the bending run: $(cat "$T/out")"; fi
+    else fail "the small bending run: $(cat "$T/out")"; fi
+else
+    echo "skip: no usable tubepath binary for the bending run (profiles, ry.png, curvature maps)"
+fi
+
 # ---- corrupt and missing inputs ------------------------------------------------------------
 expect_error() { # name dir pattern
     if $PY "$ROOT/tools/plot.py" --quiet "$2" > "$T/err" 2>&1; then
@@ -172,6 +262,12 @@ expect_error "missing summary.json" "$T/bad3" "bad3/summary.json"
 cp -r "$R" "$T/bad4"
 printf '[{"id": 1,' > "$T/bad4/events.json"
 expect_error "truncated events.json" "$T/bad4" "bad4/events.json"
+if [ -d "$B/profiles" ]; then
+    cp -r "$B" "$T/bad5"
+    last=$(ls "$T/bad5/profiles" | grep '^row_' | tail -1)
+    sed -i '3s/.*/1,0.1/' "$T/bad5/profiles/$last"
+    expect_error "short row in a profile" "$T/bad5" "bad5/profiles/$last"
+fi
 
 # ---- across runs ---------------------------------------------------------------------------
 R2="$T/run2"

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """plot.py - pictures of tubepath run directories.
 
-    tools/plot.py RUN_DIR [RUN_DIR...] [--out DIR] [--quiet]
+    tools/plot.py RUN_DIR [RUN_DIR...] [--out DIR] [--ry-rows I,J,...] [--quiet]
 
 Writes into each run directory the PNGs its data allow (a plot whose input file or columns
 are absent is skipped, with a note):
@@ -13,7 +13,14 @@ are absent is skipped, with a note):
   eigen.png     the smallest Hessian eigenvalues against the lid target angle theta;
   nz.png        innermost axial resultant N_z against K_hat (only if branch.csv has N_z);
   pressure.png  the straight tube's strains against p_hat with linear elasticity;
-  modes_NN.png  for each modes/event_NN.vtu, unrolled (z, angle) maps of the critical mode.
+  modes_NN.png  for each modes/event_NN.vtu, unrolled (z, angle) maps of the critical mode;
+  ry.png        R_y(s) - <R_y> from profiles/row_NNNN.csv for up to 6 rows of branch.csv
+                (--ry-rows; default: the row nearest each event on its branch, the first row
+                of each switched branch, the last row), offset, and their power spectra
+                (profiles/spectrum_NNNN.csv) against wavelength with Seide-Weingarten's;
+  curvature_NAME.png  for each state VTU with gaussian_curvature (states/NAME.vtu,
+                state_final.vtu), the compressed side (within 90 deg of the innermost line)
+                unrolled over (z0, angle), coloured by K_G R^2.
 With several RUN_DIRs it also writes onset.png (K_hat_w and M_hat_w against p_hat, one
 point per run) into --out, by default the first run directory's parent.
 
@@ -37,6 +44,13 @@ k = kappa_hat = K/(1 - K) innermost-line curvature, M = M/(E t R^2), a = alpha):
   Wrinkle extent: theta_w_deg from branch.csv (measured; 0 before the first instability is
   located: not drawn) against TFT's pi - theta0 at the axis' K_hat (branch.csv's
   theta_w_tft_deg, at K_hat_lids, when the summary gives no p_hat).
+  R_y profiles: drawn over the rings the spectrum analyses (10% of the arc length cut at
+  each end, tp_geom_wrinkle_range), minus their mean; spectra only at wavelengths up to that
+  length (longer ones are the zero padding's interpolation). lambda_sw (results.theory, per
+  R) is drawn times results.R_pressurized, in R0 like lambda and s.
+  Curvature maps: K_G R^2 with R = results.R_pressurized (R0 if absent), the colour scale
+  symmetric about 0 and clipped at the 99th percentile of |K_G| R^2 over the compressed
+  side away from the lids (the same 10% end cut: the lid junction's rings fold sharply).
   Mode maps: the radial component of the mode at each body vertex, mode . e_r with e_r the
   unit vector from its hoop's centroid (deformed state) to the vertex, over the reference
   axial position z0 and the generated angle measured from the innermost line (phi0 = -90
@@ -407,8 +421,9 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
         lam = br["lambda"][idx]
         m = lam > 0
         axs[1].plot(br[kcol][idx][m], lam[m], ".-", ms=3, color=colour(i), label=lab)
-    lsw = num(get(s, "results", "theory", "lambda_sw"))
+    lsw = num(get(s, "results", "theory", "lambda_sw"))    # per R; lambda is in R0
     if lsw is not None:
+        lsw *= num(get(s, "results", "R_pressurized")) or 1.0
         axs[1].axhline(lsw, color="k", ls=":", label=r"Seide-Weingarten $2\pi\sqrt{\alpha}R$")
     if has_tw:
         ax = axs[2]
@@ -542,14 +557,12 @@ def plot_pressure(run, pr, nu, case, written):
     return None
 
 
-def mode_fields(path):
-    """(z0/R0, angle from the innermost line in deg, radial mode component, |mode|) on the
-    body vertices of a modes/event_NN.vtu file."""
-    d = load_vtu(path)
+def unroll(d, path):
+    """(body mask, z0/R0, angle from the innermost line in deg) of a VTU written by tubepath:
+    the reference axial position (points minus displacement) and the generated angle phi0
+    measured from the innermost line (phi0 = -90 deg, the compressed side y < 0 of mesh.h),
+    on the body vertices (ring >= 0)."""
     pd, x = d["point_data"], d["points"]
-    mode = pd.get("mode")
-    if mode is None or np.ndim(mode) != 2 or mode.shape[1] != 3:
-        raise InputError(f"{path}: corrupt: no 3-component point array 'mode'")
     ring = pd.get("ring")
     if ring is None:
         raise InputError(f"{path}: corrupt: no point array 'ring'")
@@ -562,6 +575,27 @@ def mode_fields(path):
     phi0 = pd.get("phi0")
     if phi0 is None:
         phi0 = np.arctan2(x0[:, 1], x0[:, 0])
+    psi = np.degrees(np.angle(np.exp(1j * (phi0[body] + math.pi / 2))))
+    return body, x0[body, 2], psi
+
+
+def unrolled_triangulation(z, psi):
+    """Triangulation of an unrolled (z0, angle) point set, Delaunay on (z, arc length) so
+    that triangles are not skewed by the axis units."""
+    tri = mtri.Triangulation(z, np.radians(psi)).triangles
+    return mtri.Triangulation(z, psi, triangles=tri)
+
+
+def mode_fields(path):
+    """(z0/R0, angle from the innermost line in deg, radial mode component, |mode|) on the
+    body vertices of a modes/event_NN.vtu file."""
+    d = load_vtu(path)
+    pd, x = d["point_data"], d["points"]
+    mode = pd.get("mode")
+    if mode is None or np.ndim(mode) != 2 or mode.shape[1] != 3:
+        raise InputError(f"{path}: corrupt: no 3-component point array 'mode'")
+    body, z, psi = unroll(d, path)
+    ring = pd["ring"].astype(int)
     # Hoop centroids in the deformed state give the local radial direction even where the
     # tube is rotated by the bending.
     nr = int(ring.max()) + 1
@@ -574,8 +608,7 @@ def mode_fields(path):
     ur = np.sum(mode[body] * er, axis=1) / nrm
     mag = pd.get("mode_magnitude")
     mag = np.linalg.norm(mode, axis=1) if mag is None else mag
-    psi = np.degrees(np.angle(np.exp(1j * (phi0[body] + math.pi / 2))))
-    return x0[body, 2], psi, ur, mag[body]
+    return z, psi, ur, mag[body]
 
 
 def plot_mode(run, vtu, ev, case, written):
@@ -593,9 +626,7 @@ def plot_mode(run, vtu, ev, case, written):
     psi = np.concatenate([psi, psi[hi] - 360, psi[lo] + 360])
     ur = np.concatenate([ur, ur[hi], ur[lo]])
     mag = np.concatenate([mag, mag[hi], mag[lo]])
-    # Delaunay on (z, arc length) so that triangles are not skewed by the axis units.
-    tri = mtri.Triangulation(z, np.radians(psi)).triangles
-    T = mtri.Triangulation(z, psi, triangles=tri)
+    T = unrolled_triangulation(z, psi)
     fig, axs = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     s = float(np.max(np.abs(ur))) or 1.0
     im0 = axs[0].tripcolor(T, ur / s, shading="gouraud", cmap="RdBu_r", vmin=-1, vmax=1)
@@ -621,7 +652,207 @@ def plot_mode(run, vtu, ev, case, written):
     return None
 
 
-def plot_run(run, quiet=False):
+# ---- R_y(s) profiles and spectra (profiles/) -----------------------------------------------
+
+END_FRAC = 0.10        # tp_geom_opts.end_frac: the arc length cut at each end before the spectrum
+MAX_RY = 6             # curves in ry.png
+
+
+def load_profile(path, cols):
+    d = load_csv(path, label_cols=())
+    miss = [c for c in cols if c not in d]
+    if miss:
+        raise InputError(f"{path}: corrupt: no column {', '.join(miss)}")
+    if len(d[cols[0]]) < 2:
+        raise InputError(f"{path}: corrupt: fewer than 2 rows")
+    return d
+
+
+def ry_default_rows(br, ev):
+    """Row indices of branch.csv: the rows at events (of the event's branch, nearest in
+    theta), the first row of each switched branch and the last row, at most MAX_RY."""
+    n = len(br["theta_deg"])
+    labels = br.get("branch") or ["fundamental"] * n
+    chosen = []
+
+    def add(i):
+        if i not in chosen:
+            chosen.append(i)
+    for e in ev:
+        t, bi = num(e.get("theta_deg")), e.get("branch_index")
+        if t is None:
+            continue
+        lab = None if not isinstance(bi, int) or isinstance(bi, bool) else \
+            ("fundamental" if bi == 0 else f"b{bi}")
+        idx = [i for i in range(n) if labels[i] == lab] or list(range(n))
+        add(min(idx, key=lambda i: abs(br["theta_deg"][i] - t)))
+    for lab, idx in branch_groups(br):
+        if lab != "fundamental":
+            add(int(idx[0]))
+    if len(chosen) >= MAX_RY:
+        chosen = chosen[:MAX_RY - 1]
+    add(n - 1)
+    return sorted(chosen)
+
+
+def plot_ry(run, br, ev, s, case, written, rows=None):
+    pdir = os.path.join(run, "profiles")
+    if not os.path.isdir(pdir):
+        return "ry.png: no profiles/ directory (analysis.profiles = false, or no bending rows)"
+    if br is None or "theta_deg" not in br or len(br["theta_deg"]) == 0:
+        return "ry.png: branch.csv has no rows to name the profiles by"
+    n = len(br["theta_deg"])
+    if rows is None:
+        rows = ry_default_rows(br, ev)
+    else:
+        bad = [i for i in rows if not 0 <= i < n]
+        if bad:
+            raise InputError(f"{run}/branch.csv: --ry-rows {bad[0]}: the table has rows 0..{n - 1}")
+        rows = rows[:MAX_RY]
+    rows = [i for i in rows if os.path.exists(os.path.join(pdir, f"row_{i:04d}.csv"))]
+    if not rows:
+        return "ry.png: none of the chosen rows has a profiles/row_NNNN.csv (folded states have none)"
+    labels = br.get("branch") or ["fundamental"] * n
+    kcol = "K_hat_medial" if "K_hat_medial" in br else ("K_hat_lids" if "K_hat_lids" in br else None)
+    R = num(get(s, "results", "R_pressurized"))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
+    curves = []
+    for i in rows:
+        d = load_profile(os.path.join(pdir, f"row_{i:04d}.csv"), ("ring", "s", "K_hat", "R_y"))
+        sv, ry = d["s"], d["R_y"]
+        # The rings the spectrum analyses (tp_geom_wrinkle_range): R_y falls steeply towards
+        # the lids, which would swamp the wrinkles' scale.
+        m = (sv >= END_FRAC * sv[-1]) & (sv <= (1 - END_FRAC) * sv[-1])
+        if np.count_nonzero(m) < 2:
+            m = np.ones_like(sv, dtype=bool)
+        y = ry[m] - float(np.mean(ry[m]))
+        curves.append((i, sv[m], y))
+    step = 1.3 * max(float(np.ptp(y)) for _, _, y in curves) or 1e-6
+    lsw = num(get(s, "results", "theory", "lambda_sw"))
+    lsw_R0 = None if lsw is None else lsw * (R if R else 1.0)   # lambda_sw is per R
+    nspec, lmax = 0, 0.0
+    for k, (i, sv, y) in enumerate(curves):
+        desc = (f"row {i}: {labels[i]} step {fmt(num(br['step'][i]) if 'step' in br else None, '.0f')}, "
+                f"$\\theta$ = {fmt(float(br['theta_deg'][i]), '.4g')} deg, "
+                f"$\\hat K$ = {fmt(float(br[kcol][i]) if kcol else None)}")
+        ax1.plot(sv, y + k * step, "-", color=colour(k), lw=1.2, label=desc)
+        ax1.axhline(k * step, color=colour(k), lw=0.4, ls=":")
+        sp = os.path.join(pdir, f"spectrum_{i:04d}.csv")
+        if os.path.exists(sp):
+            d = load_profile(sp, ("f", "wavelength", "power"))
+            w, P = d["wavelength"], d["power"]
+            # wavelengths beyond the analysed length are the zero padding's interpolation
+            keep = (P > 0) & (w <= float(sv[-1] - sv[0]) * 1.0001)
+            ax2.plot(w[keep], P[keep], "-", color=colour(k), lw=1.1, label=f"row {i}")
+            lam = num(float(br["lambda"][i])) if "lambda" in br else None
+            if lam and lam > 0:
+                ax2.axvline(lam, color=colour(k), lw=0.6, ls="--")
+            nspec += 1
+            lmax = max(lmax, float(sv[-1] - sv[0]))
+    ax1.set_xlabel(r"arc length $s / R_0$ along the medial axis (10% cut at each end, as analysed)")
+    ax1.set_ylabel(r"$R_y(s) - \langle R_y\rangle$ ($R_0$), offset by " + fmt(step, ".2g"))
+    ax1.set_title(f"{case}: innermost distance $R_y(s)$", fontsize=10)
+    ax1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0, -0.13), ncol=1)
+    ax1.grid(alpha=0.3)
+    if nspec:
+        ax2.set_xscale("log")
+        ax2.set_yscale("log")
+        if lsw_R0 is not None:
+            ax2.axvline(lsw_R0, color="k", ls=":", lw=1.2,
+                        label=r"Seide-Weingarten $\lambda_{sw} = 2\pi\sqrt{\alpha}R$"
+                        + ("" if R else r" ($R$ unknown: per $R$)"))
+        ax2.plot([], [], "--", color="0.4", lw=0.6, label=r"branch.csv $\lambda$ of the row")
+        ax2.set_xlabel(r"wavelength $1/f$ ($R_0$; up to the analysed length " + fmt(lmax, ".3g") + ")")
+        ax2.set_ylabel(r"power of $R_y$ (Hann window; amplitude $a$ on a bin: $a^2/4$)")
+        ax2.legend(fontsize=7)
+        ax2.grid(alpha=0.3, which="both")
+    else:
+        ax2.text(0.5, 0.5, "no spectrum: fewer than 8 rings between the end cuts",
+                 ha="center", va="center", transform=ax2.transAxes)
+        ax2.set_axis_off()
+    ax2.set_title("power spectra of $R_y(s)$ (profiles/spectrum_NNNN.csv)", fontsize=10)
+    save(fig, os.path.join(run, "ry.png"), written)
+    return None
+
+
+# ---- Gaussian curvature of the compressed side (state VTUs) --------------------------------
+
+def state_desc(run, vtu, br, ev):
+    """A title fragment for a state file: theta and K_hat where events.json or branch.csv
+    know them, else ''."""
+    rel = os.path.relpath(vtu, run)
+    kcol = None if br is None else \
+        ("K_hat_medial" if "K_hat_medial" in br else ("K_hat_lids" if "K_hat_lids" in br else None))
+    if rel == "state_final.vtu" and br is not None and "theta_deg" in br and len(br["theta_deg"]):
+        lab = (br.get("branch") or ["?"])[-1]
+        return (f"final state ({lab}): $\\theta$ = {fmt(float(br['theta_deg'][-1]))} deg, "
+                f"$\\hat K$ = {fmt(float(br[kcol][-1]) if kcol else None)}")
+    for e in ev:
+        sw = e.get("switch")
+        if not isinstance(sw, dict) or sw.get("file") != rel:
+            continue
+        th = num(sw.get("theta_deg"))
+        what = f"event {e.get('id', '?')} ({e.get('classification', e.get('kind', ''))})"
+        if sw.get("runaway"):
+            return (f"runaway state past {what}: $\\theta$ = {fmt(th)} deg "
+                    f"(event at $\\hat K$ = {fmt(num(e.get('K_hat_medial')))})")
+        bi = e.get("branch_index")
+        K = None
+        if isinstance(bi, int) and br is not None and kcol:     # the switched branch's first row
+            lab = f"b{bi + 1}"
+            idx = [i for i, x in enumerate(br.get("branch") or []) if x == lab]
+            if idx:
+                K = float(br[kcol][idx[0]])
+        return f"switched state past {what}: $\\theta$ = {fmt(th)} deg, $\\hat K$ = {fmt(K)}"
+    return ""
+
+
+def plot_curvature(run, vtu, br, ev, s, case, written):
+    name = os.path.splitext(os.path.basename(vtu))[0]
+    d = load_vtu(vtu)
+    Kg = d["point_data"].get("gaussian_curvature")
+    if Kg is None or np.ndim(Kg) != 1:
+        return (f"curvature_{name}.png: {os.path.relpath(vtu, run)} has no point array "
+                "gaussian_curvature")
+    body, z, psi = unroll(d, vtu)
+    R = num(get(s, "results", "R_pressurized"))
+    KR2 = Kg[body] * (R * R if R else 1.0)
+    # The compressed side, with a margin so that the triangulation reaches +-90 deg.
+    m = np.abs(psi) <= 100
+    if np.count_nonzero(m) < 3:
+        raise InputError(f"{vtu}: corrupt: fewer than 3 body vertices within 90 deg of the "
+                         "innermost line")
+    # The colour scale comes from the body away from the lids (END_FRAC of the length cut at
+    # each end, as the wrinkle analysis does): the rings at the lid junction fold sharply,
+    # carry |K| an order of magnitude above the wrinkles', and are more than 1% of the
+    # vertices of a coarse tube.
+    zs, Lz = z[m], float(np.ptp(z[m]))
+    inside = (np.abs(psi[m]) <= 90) & (zs >= zs.min() + END_FRAC * Lz) & (zs <= zs.max() - END_FRAC * Lz)
+    if not np.any(inside):
+        inside = np.abs(psi[m]) <= 90
+    c = float(np.percentile(np.abs(KR2[m][inside]), 99)) if np.any(inside) else 0.0
+    c = c if c > 0 else 1.0                 # a flat or cylindrical surface: K = 0 everywhere
+    T = unrolled_triangulation(z[m], psi[m])
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    im = ax.tripcolor(T, np.clip(KR2[m], -c, c), shading="gouraud", cmap="RdBu_r", vmin=-c, vmax=c)
+    fig.colorbar(im, ax=ax, extend="both",
+                 label=r"Gaussian curvature $K_G R^2$" + ("" if R else r" ($R = R_0$)"))
+    ax.axhline(0, color="k", ls="--", lw=0.8, label="innermost line")
+    ax.set_ylim(-90, 90)
+    ax.set_yticks(range(-90, 91, 45))
+    ax.set_ylabel("angle from the innermost line (deg)")
+    ax.set_xlabel(r"reference axial position $z_0 / R_0$")
+    ax.legend(fontsize=7, loc="upper right")
+    desc = state_desc(run, vtu, br, ev)
+    ax.set_title(f"{case}, {os.path.relpath(vtu, run)}" + (f": {desc}" if desc else "")
+                 + "\ncompressed side unrolled, coloured by Gaussian curvature (saddles < 0 < "
+                 f"domes), clipped at {c:.3g}: the 99th percentile of $|K_G| R^2$ away from the lids",
+                 fontsize=9)
+    save(fig, os.path.join(run, f"curvature_{name}.png"), written)
+    return None
+
+
+def plot_run(run, quiet=False, ry_rows=None):
     """All per-run pictures; returns (written paths, summary, events)."""
     if not os.path.isdir(run):
         raise InputError(f"{run}: not a directory")
@@ -631,6 +862,9 @@ def plot_run(run, quiet=False):
     br = load_csv(bpath) if os.path.exists(bpath) else None
     pr = load_csv(ppath, label_cols=()) if os.path.exists(ppath) else None
     modes = sorted(glob.glob(os.path.join(run, "modes", "event_*.vtu")))
+    states = sorted(glob.glob(os.path.join(run, "states", "*.vtu")))
+    if os.path.exists(os.path.join(run, "state_final.vtu")):
+        states.append(os.path.join(run, "state_final.vtu"))
     p, a, nu, case = run_params(s)
     pu, au, f = theory_basis(s, p, a)
     written, notes = [], []
@@ -645,6 +879,10 @@ def plot_run(run, quiet=False):
         notes.append(plot_pressure(run, pr, nu, case, written))
     for v in modes:
         notes.append(plot_mode(run, v, ev, case, written))
+    if br is not None or os.path.isdir(os.path.join(run, "profiles")):
+        notes.append(plot_ry(run, br, ev, s, case, written, ry_rows))
+    for v in states:
+        notes.append(plot_curvature(run, v, br, ev, s, case, written))
     if not quiet:
         for n in notes:
             if n:
@@ -719,11 +957,20 @@ def main(argv=None):
     ap.add_argument("--out", help="directory for the across-runs plot (default: the first "
                     "run directory's parent)")
     ap.add_argument("--quiet", action="store_true", help="print only errors")
+    ap.add_argument("--ry-rows", metavar="I,J,...", help="rows of branch.csv (0-based) whose "
+                    "profiles ry.png draws, at most 6 (default: the rows at events, the first "
+                    "row of each switched branch and the last row)")
     args = ap.parse_args(argv)
+    ry_rows = None
+    if args.ry_rows:
+        try:
+            ry_rows = [int(v) for v in args.ry_rows.split(",") if v.strip()]
+        except ValueError:
+            ap.error(f"--ry-rows {args.ry_rows}: expected comma-separated row numbers")
     status, rows, written = 0, [], []
     for run in args.runs:
         try:
-            w, s, ev = plot_run(run, args.quiet)
+            w, s, ev = plot_run(run, args.quiet, ry_rows)
             written += w
             rows.append(onset_row(s, ev))
         except InputError as e:

@@ -74,6 +74,7 @@ typedef struct tp_case {
     long relax_maxiter;      /* CG iterations per relaxation */
     int curvature_on;        /* hoop curvature and theta_w in every bending row */
     int p_hat_basis;         /* TP_PBASIS_*: the modulus the theory comparisons use */
+    int profiles_on;         /* profiles/row_NNNN.csv (R_y(s)) and its spectrum per bending row */
     /* [output] */
     char outdir[1024];       /* run directory ("" -> runs/<name>) */
     int write_states;        /* final/event states as VTU */

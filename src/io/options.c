@@ -139,6 +139,8 @@ static const tp_option table[] = {
      .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
     {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),
      .help = "theory at p R/(E t), or at p R/(E_eff t) with E_eff from this run's pressure ramp"},
+    {"analysis", "profiles", TP_OPT_BOOL, "true", "-", F(profiles_on),
+     .help = "bending rows: write R_y(s) and its power spectrum to profiles/row_NNNN.csv, spectrum_NNNN.csv"},
     /* [output] */
     {"output", "dir", TP_OPT_STRING, "", "-", F(outdir),
      .help = "run directory (empty: runs/NAME, NAME the case file's stem)"},
