@@ -473,16 +473,31 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         const double dl = r->cs.switch_dtheta_deg * DEG;
         double *xref = tp_malloc(sizeof(double) * n);
         if (!xref) { tp_event_clear(&ev); return TP_ERR_NOMEM; }
-        /* The known branch at the relaxation angle: corrected from the event
-         * state at fixed theta (Newton on g finds the unstable equilibrium).
-         * At a fold there is no known state past it: any stable state counts. */
+        /* The known branch at the relaxation angle, followed from the event
+         * state in eight equal steps of theta, each corrected by plain Newton
+         * (which converges to the unstable equilibrium as readily as to a
+         * stable one, from close enough): one jump of dl could land on the
+         * new stable branch itself (seen on a steep crossing: the reference
+         * then equals every candidate and the switch rejects them all). It
+         * must come out unstable; if not, it is no reference, and that is
+         * reported. At a fold there is no known state past it: any stable
+         * state counts. */
         memcpy(xref, ev.x, sizeof(double) * n);
         double Eref = INFINITY;
         if (kind != TP_EVENT_FOLD) {
             int it;
             double res;
-            if ((rc = tp_cont_newton(&b->ops, xref, ev.lam + dl, b->co.ftol, b->co.xtol, 30, &it, &res)) != TP_OK) { free(xref); tp_event_clear(&ev); return rc; }
+            for (int k = 1; k <= 8 && !rc; k++)
+                rc = tp_cont_newton(&b->ops, xref, ev.lam + dl * k / 8, b->co.ftol, b->co.xtol, 30, &it, &res);
+            tp_factor_info fr = { .neg = -1 };
+            if (!rc) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
+            if (rc) { free(xref); tp_event_clear(&ev); return rc; }
             Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
+            cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
+            if (fr.neg == 0) {
+                tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable: the switch has no reference "
+                               "and compares with that state", id, (ev.lam + dl) / DEG);
+            }
         }
         int found = 0;
         double Es = 0;
