@@ -514,7 +514,7 @@ def plot_eigen(run, br, ev, case, written):
     return None
 
 
-def plot_nz(run, br, p, case, written, f=1.0):
+def plot_nz(run, br, p, case, written, f=1.0, a=None):
     kcol = "K_hat_medial" if "K_hat_medial" in br else "K_hat_lids"
     if "N_z" not in br or kcol not in br:
         return None                        # no N_z column yet: nothing to say
@@ -525,6 +525,9 @@ def plot_nz(run, br, p, case, written, f=1.0):
         K = np.linspace(0, max(float(np.max(br[kcol], initial=0)) * 1.05, 1e-3), 200)
         ax.plot(K, f * (p / 2 - K), "k:", label=r"linear: $\hat p/2 - \hat K$")
         ax.plot(K, f * np.maximum(p / 2 - K, 0), "k--", lw=0.8, label="TFT (0 once wrinkled)")
+    if a is not None and a > 0:
+        # the critical compressive resultant N_c = 2 sqrt(B Y) / R = 2 alpha E t (eq. sigma_c)
+        ax.axhline(-2 * a * f, color="tab:red", ls="-.", lw=0.9, label=r"$-N_c = -2\alpha\,Et$")
     ax.set_xlabel(r"$\hat K = K R$")
     ax.set_ylabel(r"innermost axial resultant $N_z / (E t)$")
     ax.set_title(f"{case}: axial stress on the compressed line")
@@ -872,7 +875,7 @@ def plot_run(run, quiet=False, ry_rows=None):
         notes.append(plot_torque(run, br, ev, pu, au, case, written, f))
         notes.append(plot_wrinkles(run, br, ev, s, pu, au, case, written))
         notes.append(plot_eigen(run, br, ev, case, written))
-        notes.append(plot_nz(run, br, pu, case, written, f))
+        notes.append(plot_nz(run, br, pu, case, written, f, au))
     elif br is not None:
         notes.append(f"{bpath}: no rows yet")
     if pr is not None and len(next(iter(pr.values()))) > 0:
