@@ -3,7 +3,7 @@
  *
  *   bench newton-vs-cg N [--ftol A,B] [--cg-maxiter M] [--theta-max D] [--dtheta D]
  *   bench iteration N    [--reps 5] [--theta D] [--state pressurized|reference]
- *   bench eigs N         [--reps 3] [--theta D]
+ *   bench eigs N         [--reps 3] [--theta D] [--sigma-ks S]  (sigma = S ks, default -1e-7)
  *   bench scaling        [--max N] [--sizes N1,N2,...] [--reps 3] [--state reference|pressurized]
  *   bench threads N      [--reps 5] [--theta D]
  *   common: [--p P] [--steps S] [--L0 L] [-v]
@@ -103,6 +103,7 @@ static const double DEG = M_PI / 180.0;
 typedef struct opts {
     long N;
     double L0, p;
+    double sigma_ks;        /* eigs: the shift-invert sigma in units of ks (default -1e-7) */
     int steps, reps;
     double theta_deg, dtheta_deg, theta_max_deg;
     double ftol[MAXLIST];
@@ -929,7 +930,7 @@ static int cmd_eigs(const opts *o)
     if (!rc) rc = tp_model_hessian(s.M, s.x, s.H);
     if (rc) { scene_free(&s); return line_error(out, rc); }
     const int k = 6, n = 3 * s.m->nv;
-    tp_eig_opts eo = { .k = k, .sigma = -1e-7 * s.ks, .tol = 1e-10, .maxiter = 3000, .ncv = 0 };
+    tp_eig_opts eo = { .k = k, .sigma = o->sigma_ks * s.ks, .tol = 1e-10, .maxiter = 3000, .ncv = 0 };
     double ev[6] = { 0 }, *vec = tp_malloc(sizeof(double) * k * n), *b = tp_malloc(sizeof(double) * n);
     if (!vec || !b) { free(vec); free(b); scene_free(&s); return line_error(out, TP_ERR_NOMEM); }
     double tcold[MAXREP], twarm[MAXREP], tf[MAXREP], tsol[MAXREP];
@@ -1243,7 +1244,7 @@ static void usage(void)
     fprintf(stderr,
             "usage: bench newton-vs-cg N [--ftol 1e-7,1e-10] [--cg-maxiter 20000] [--theta-max 3] [--dtheta 0.5]\n"
             "       bench iteration N [--reps 5] [--theta 1] [--state pressurized|reference]\n"
-            "       bench eigs N [--reps 3] [--theta 1]\n"
+            "       bench eigs N [--reps 3] [--theta 1] [--sigma-ks -1e-7]\n"
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
             "       common: [--p 0.025] [--steps 2] [--L0 12] [-v]\n");
@@ -1253,7 +1254,7 @@ int main(int argc, char **argv)
 {
     if (argc < 2) { usage(); return 2; }
     const char *cmd = argv[1];
-    opts o = { .N = 0, .L0 = 12, .p = 0.025, .steps = 2, .reps = 0, .theta_deg = 1, .dtheta_deg = 0.5,
+    opts o = { .sigma_ks = -1e-7, .N = 0, .L0 = 12, .p = 0.025, .steps = 2, .reps = 0, .theta_deg = 1, .dtheta_deg = 0.5,
                .theta_max_deg = 3, .ftol = { 1e-7, 1e-10 }, .nftol = 2, .cg_maxiter = 20000,
                .sizes = { 5000, 10000, 20000, 40000, 80000, 113117, 230534 }, .nsizes = 7, .reference_state = -1 };
     int a = 2;
@@ -1275,6 +1276,7 @@ int main(int argc, char **argv)
         else if (!strcmp(k, "--p")) o.p = atof(v);
         else if (!strcmp(k, "--steps")) o.steps = atoi(v);
         else if (!strcmp(k, "--L0")) o.L0 = atof(v);
+        else if (!strcmp(k, "--sigma-ks")) o.sigma_ks = atof(v);
         else ok = 0;
         if (!ok) { fprintf(stderr, "bench: bad option %s %s\n", k, v ? v : ""); usage(); return 2; }
         a++;
