@@ -473,22 +473,26 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         const double dl = r->cs.switch_dtheta_deg * DEG;
         double *xref = tp_malloc(sizeof(double) * n);
         if (!xref) { tp_event_clear(&ev); return TP_ERR_NOMEM; }
-        /* The known branch at the relaxation angle, followed from the event
-         * state in eight equal steps of theta, each corrected by plain Newton
-         * (which converges to the unstable equilibrium as readily as to a
-         * stable one, from close enough): one jump of dl could land on the
-         * new stable branch itself (seen on a steep crossing: the reference
-         * then equals every candidate and the switch rejects them all). It
-         * must come out unstable; if not, it is no reference, and that is
-         * reported. At a fold there is no known state past it: any stable
-         * state counts. */
+        /* The known branch at the relaxation angle, followed from the
+         * branch's last accepted point (past the event, where H is regular:
+         * from the event state itself, where H is singular along the mode,
+         * Newton's step along the mode is round-off over round-off and can
+         * land on the new stable branch, which then equals every candidate
+         * and the switch rejects them all - seen at p_hat 0.026) in eight
+         * equal steps of theta, each corrected by plain Newton (which
+         * converges to the unstable equilibrium as readily as to a stable
+         * one). It must come out unstable; if not, it is no reference, and
+         * that is reported. At a fold there is no known state past it: any
+         * stable state counts. */
         memcpy(xref, ev.x, sizeof(double) * n);
         double Eref = INFINITY;
         if (kind != TP_EVENT_FOLD) {
             int it;
             double res;
+            const double l0 = tp_cont_lambda(c);
+            memcpy(xref, tp_cont_x(c), sizeof(double) * n);
             for (int k = 1; k <= 8 && !rc; k++)
-                rc = tp_cont_newton(&b->ops, xref, ev.lam + dl * k / 8, b->co.ftol, b->co.xtol, 30, &it, &res);
+                rc = tp_cont_newton(&b->ops, xref, l0 + (ev.lam + dl - l0) * k / 8, b->co.ftol, b->co.xtol, 30, &it, &res);
             tp_factor_info fr = { .neg = -1 };
             if (!rc) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
             if (rc) { free(xref); tp_event_clear(&ev); return rc; }
