@@ -130,7 +130,7 @@ static int factor_below_spectrum(tp_hess *H, double *sigma)
     for (int j = 0; j <= 30; j++) {
         int rc = tp_hess_factor(H, -*sigma, TP_FACTOR_LLT_ONLY, &fi);
         if (rc) return rc;
-        if (fi.posdef) return TP_OK;
+        if (fi.posdef || fi.neg == 0) return TP_OK; /* neg 0: no eigenvalue below sigma (a singular S aside) */
         tp_count("eigs.sigma_lowered", 1);
         *sigma = *sigma < 0 ? 10 * *sigma : -(fabs(*sigma) + 1e-12);
     }
