@@ -484,13 +484,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * one). It must come out unstable; if not, it is no reference, and
          * that is reported. At a fold there is no known state past it: any
          * stable state counts. */
-        memcpy(xref, ev.x, sizeof(double) * n);
+        memcpy(xref, kind == TP_EVENT_FOLD ? ev.x : tp_cont_x(c), sizeof(double) * n);
         double Eref = INFINITY;
         if (kind != TP_EVENT_FOLD) {
             int it;
             double res;
             const double l0 = tp_cont_lambda(c);
-            memcpy(xref, tp_cont_x(c), sizeof(double) * n);
             for (int k = 1; k <= 8 && !rc; k++)
                 rc = tp_cont_newton(&b->ops, xref, l0 + (ev.lam + dl - l0) * k / 8, b->co.ftol, b->co.xtol, 30, &it, &res);
             tp_factor_info fr = { .neg = -1 };
