@@ -26,6 +26,7 @@ typedef struct dense {
     void (*H)(const double *x, double l, double *H, void *p);
     void *p;
     double Q[64 * 64], w[64];   /* eigen-decomposition of the last H */
+    double sigma;               /* eigs leaves H - sigma I factored, as shift-invert does */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -72,6 +73,7 @@ static int d_eigs(void *ctx, const double *x, double l, int k, const double *war
         ev[j] = d->w[j];
         if (vec) for (int i = 0; i < d->n; i++) vec[(size_t)j * d->n + i] = d->Q[i * d->n + j];
     }
+    for (int j = 0; j < d->n; j++) d->w[j] -= d->sigma;
     return k;
 }
 /* The bordered system solved whole, by dense LU with partial pivoting. */
@@ -171,6 +173,42 @@ static void run_fold(double u0, int dir)
 }
 static void test_fold_from_unstable(void **s) { run_fold(-1.0, -1); }
 static void test_fold_from_stable(void **s) { run_fold(1.0, -1); }
+
+/* The tangent at every accepted point is the curve's, (du, dv, dl) ~ (1,
+ * 0.3, 2u), even when the eigen-solver leaves a factorization of H - sigma
+ * I in place, as shift-invert does: with sigma = -0.05, of the size of
+ * H's smallest eigenvalue near the fold (0.2 u + ...), a tangent solved on
+ * that factorization is off by tens of degrees there. The tangent is
+ * exact to round-off times cond(H) (H's smallest eigenvalue is above 1e-3
+ * at the sampled points away from u = 0): cos > 1 - 1e-10. */
+static void test_tangent_after_shifted_eigs(void **s)
+{
+    dense d = { .n = 2, .E = f_E, .g = f_g, .gl = f_gl, .El = f_El, .H = f_H, .sigma = -0.05 };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.direction = -1;
+    double x0[2] = { 1.0, 0.3 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 2.0);
+    assert_non_null(c);
+    int ev, checked = 0;
+    tp_reason why;
+    tp_cont_point pt;
+    for (int st = 0; st < 60 && tp_cont_x(c)[0] > -1; st++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        double tl, w, ds;
+        const double *tx, *warm;
+        tp_cont_snapshot(c, &tl, &w, &ds, &tx, &warm);
+        const double u = tp_cont_x(c)[0];
+        const double t[3] = { 1, 0.3, 2 * u };
+        const double nt = sqrt(w * (t[0] * t[0] + t[1] * t[1]) + t[2] * t[2]);
+        const double cosang = (w * (tx[0] * t[0] + tx[1] * t[1]) + tl * t[2]) / nt;
+        assert_true(fabs(cosang) > 1 - 1e-10);
+        checked++;
+    }
+    assert_true(checked > 10);
+    tp_cont_free(&c);
+}
 
 /* Starting exactly on the fold (u = 0, l = 1, det H = 0 exactly): bordering
  * on H fails (H^-1 g_l ~ 1e16), the tangent comes from the bordered system
@@ -312,6 +350,14 @@ static void test_elastica_pitchfork(void **s)
      * (O(1/N)) bound the difference. */
     double a = fabs(xs[el.N - 1]);
     assert_true(fabs((e.lam + dP) / Pcr - (1 + a * a / 8)) < 5e-4);
+    /* Without a reference energy (E_ref = inf, as at a fold, where no known
+     * state lies past the event) any stable state away from x_ref counts:
+     * the same buckled state, energy for energy. */
+    double xs2[40], Es2;
+    int found2 = 0;
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, INFINITY, 1e-3, xs2, &found2, &Es2), TP_OK);
+    assert_int_equal(found2, TP_SWITCH_FOUND);
+    assert_close(Es2, Es, 1e-12 * fabs(Es));
 
     /* Continue on the buckled branch: it is stable and obeys the same law. */
     tp_cont *c2 = tp_cont_create(&ops, &o, xs, e.lam + dP);
@@ -414,6 +460,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_fold_from_unstable),
         cmocka_unit_test(test_fold_from_stable),
+        cmocka_unit_test(test_tangent_after_shifted_eigs),
         cmocka_unit_test(test_start_on_the_fold),
         cmocka_unit_test(test_elastica_pitchfork),
         cmocka_unit_test(test_bifurcation_on_a_step),

@@ -10,6 +10,7 @@
 #include "cont/cont_internal.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -63,12 +64,22 @@ static int tangent_bordered(tp_cont *c, const double *x, double lam, const doubl
     return TP_OK;
 }
 
+/* Near a fold, tl below this: the tangent comes from the bordered system. */
+#define TP_NEAR_FOLD_TL 0.3
+
 /* Unit tangent at (x, lam), using the factorization just made there:
  * H b = g_lam, t = (-b, 1)/norm, oriented along (txo, tlo) if given, else
  * with sign(tl) = dir. Sets c->w on the first call. Where that fails (H
- * singular: a failed or non-finite solve, or tl below 1e-8, which is
- * H^-1 g_l of size 1e8 beyond the first step's scale) the bordered system is
- * solved whole (tangent_bordered) when the problem offers it. */
+ * singular: a failed or non-finite solve) or is unreliable, the bordered
+ * system is solved whole (tangent_bordered) when the problem offers it.
+ * Unreliable means tl below TP_NEAR_FOLD_TL: the point is near a fold, H^-1
+ * g_l is dominated by the nearly singular mode, and the problem's
+ * factorization is of H + s I with a floor shift s (the tube's, run.h)
+ * that is no longer small beside H's smallest eigenvalue; the tangent then
+ * follows s / lambda_min rather than the branch (at p_hat 0.026 the
+ * tangents of points 1e-5 apart differed by 0.5 rad near the wrinkled
+ * branch's fold). The bordered matrix stays regular at a fold, and the
+ * problem solves it with H unshifted. */
 int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
                 double *tl)
 {
@@ -80,7 +91,7 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
     const int first = c->w <= 0;
     if (first && isfinite(bb)) c->w = bb > 1e-300 ? 1.0 / bb : 1.0 / c->ops.nnode;
     const double nrm = isfinite(bb) ? sqrt(c->w * bb + 1.0) : INFINITY;
-    if (!(1.0 / nrm >= 1e-8) && c->ops.bsolve) {
+    if (!(1.0 / nrm >= TP_NEAR_FOLD_TL) && c->ops.bsolve) {
         if (first && !(c->w > 0)) c->w = 1.0 / c->ops.nnode; /* no scale from a singular start */
         tp_error_clear();
         return tangent_bordered(c, x, lam, txo, tlo, tx, tl);
@@ -138,9 +149,14 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (!isfinite(r)) return TP_OK;
         if (res0 < 0) res0 = r;
         /* Converged: force and step below tolerance, or a force below
-         * tolerance that no longer decreases (the round-off floor, where
-         * the step is noise of size cond(H) eps and cannot shrink). */
-        if (r < c->o.ftol && (step < c->o.xtol || r > 0.5 * rprev)) { *ok = 1; *lam = l; return TP_OK; }
+         * tolerance that no longer decreases (cont.h: the round-off floor,
+         * or a soft mode; counted). */
+        if (r < c->o.ftol && (step < c->o.xtol || r > 0.5 * rprev)) {
+            if (!(step < c->o.xtol)) tp_count("cont.corrector_stalled", 1);
+            *ok = 1;
+            *lam = l;
+            return TP_OK;
+        }
         const double r_before = rprev;
         rprev = r;
         if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol)) return TP_OK;
@@ -232,17 +248,17 @@ const double *tp_cont_x(const tp_cont *c) { return c->x; }
 double tp_cont_lambda(const tp_cont *c) { return c->lam; }
 const tp_cont_point *tp_cont_current(const tp_cont *c) { return &c->cur; }
 
-/* Energy, torque, inertia (factorization at the point) and eigenvalues.
- * Leaves the factorization at (x, lam) in place for the tangent. */
+/* Energy, torque, eigenvalues and inertia (factorization at the point).
+ * The eigen-solver runs first: it factors H - sigma I (sigma below the
+ * spectrum, lowered where needed), and its factorization must not be the
+ * one left in place, because the tangent uses it: near a fold or a soft
+ * mode, where the smallest eigenvalue is comparable to sigma, (H - sigma
+ * I)^-1 g_l is a different vector from H^-1 g_l (at p_hat 0.026 the
+ * tangent so computed turned 0.5 rad between points 1e-5 apart). The
+ * factorization made last, of H with the floor shift, gives the inertia
+ * and serves the tangent and the next chord corrector. */
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
 {
-    tp_factor_info fi;
-    int rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
-    if (rc) return rc;
-    pt->lam = lam;
-    pt->E = c->ops.energy(c->ops.ctx, x, lam);
-    pt->dEdl = c->ops.dE_dlam(c->ops.ctx, x, lam);
-    pt->neg = fi.neg;
     pt->nevals = 0;
     if (c->o.nev > 0 && c->ops.eigs) {
         int k = c->o.nev > 16 ? 16 : c->o.nev;
@@ -250,10 +266,14 @@ int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
         if (got < 0) return -got;
         pt->nevals = got;
         if (got < k) tp_count("cont.eigs_unconverged", 1);
-        /* The eigen-solver leaves its own factorization, of H - sigma I with
-         * sigma a tiny shift: the tangent and the next chord corrector use
-         * it as they would H's (both tolerate an approximate matrix). */
     }
+    tp_factor_info fi;
+    int rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
+    if (rc) return rc;
+    pt->lam = lam;
+    pt->E = c->ops.energy(c->ops.ctx, x, lam);
+    pt->dEdl = c->ops.dE_dlam(c->ops.ctx, x, lam);
+    pt->neg = fi.neg;
     if (!isfinite(pt->E) || !isfinite(pt->dEdl)) {
         tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite energy or dE/dlambda at lambda = %.10g", lam);
         return TP_ERR_NUMERIC;
@@ -314,23 +334,48 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
     for (;;) {
         if (c->ds < c->o.ds_min) {
             *reason = TP_STEP_TOO_SMALL;
-            tp_error_set(TP_ERR_NUMERIC, "continuation: step fell below ds_min = %.3g at lambda = %.10g",
-                         c->o.ds_min, c->lam);
+            tp_error_set(TP_ERR_NUMERIC,
+                         "continuation: step fell below ds_min = %.3g at lambda = %.10g; last rejection: %s",
+                         c->o.ds_min, c->lam, c->why);
             return TP_OK;
         }
         double ln, res;
         int iters, ok;
         rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, 0, c->xn, &ln, &iters, &res, &ok);
         if (rc) return rc;
+        if (!ok) {
+            snprintf(c->why, sizeof c->why, "corrector stopped after %d iterations at rms force %.3g (ftol %.3g)",
+                     iters, res, c->o.ftol);
+            if (c->ops.minimize && c->cur.neg == 0) {
+                /* Natural-parameter fallback (cont.h): from the predictor, at its lambda. */
+                ln = c->lam + c->ds * c->tl;
+                for (int i = 0; i < n; i++) c->xn[i] = c->x[i] + c->ds * c->tx[i];
+                if ((rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok)) != TP_OK) return rc;
+                tp_count("cont.natural", 1);
+                if (ok) tp_count("cont.natural_ok", 1);
+                else {
+                    const size_t k = strlen(c->why);
+                    snprintf(c->why + k, sizeof c->why - k, "; at fixed lambda, %d descent iterations reached %.3g",
+                             iters, res);
+                }
+            }
+        }
         tp_cont_point np;
         double tln = 0;
         if (ok) {
             rc = tpc_describe_at(c, c->xn, ln, &np);
-            if (rc == TP_ERR_NUMERIC) { ok = 0; tp_error_clear(); }
-            else if (rc) return rc;
+            if (rc == TP_ERR_NUMERIC) {
+                ok = 0;
+                snprintf(c->why, sizeof c->why, "%s", tp_error_msg());
+                tp_error_clear();
+            } else if (rc) return rc;
             /* Unknown inertia (a zero pivot: the point sits on a singular H
              * to working precision) would hide or invent an event: cut. */
-            if (ok && np.neg < 0) { ok = 0; tp_count("cont.rejected_inertia", 1); }
+            if (ok && np.neg < 0) {
+                ok = 0;
+                tp_count("cont.rejected_inertia", 1);
+                snprintf(c->why, sizeof c->why, "inertia unknown (zero pivot) at lambda %.10g", ln);
+            }
         }
         if (ok) {
             rc = tpc_tangent(c, c->xn, ln, c->tx, c->tl, c->txn, &tln);
@@ -339,6 +384,8 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             if (acos(fmax(-1.0, fmin(1.0, cosang))) > c->o.max_angle && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_angle", 1);
+                snprintf(c->why, sizeof c->why, "tangent turned %.3g rad (max_angle %.3g)",
+                         acos(fmax(-1.0, fmin(1.0, cosang))), c->o.max_angle);
             }
             /* Several eigenvalues crossing zero in one step: retry shorter so
              * that each crossing is bracketed alone, down to ds0/4 (below
@@ -348,11 +395,13 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_crossings", 1);
+                snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(np.neg - c->cur.neg));
             }
         } else {
             tp_count("cont.rejected_corrector", 1);
         }
         if (!ok) {
+            tp_log(2, "  continuation: step %.3g rejected at lambda %.10g: %s\n", c->ds, c->lam, c->why);
             c->ds *= 0.5;
             tp_count("cont.rejected", 1);
             continue;

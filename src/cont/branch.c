@@ -94,7 +94,7 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         double E = ops->energy(ops->ctx, x, lam);
         for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];
         double dist = rmsn(dx, n, ops->nnode);
-        const double margin = 1e-12 * fabs(E_ref);
+        const double margin = isfinite(E_ref) ? 1e-12 * fabs(E_ref) : 0; /* E_ref = inf: no reference (a fold) */
         const int runaway = *found != TP_SWITCH_FOUND && E < E_ref - margin && dist > min_dist && E < runE;
         tp_factor_info fi = { .neg = 0 };
         if (res < o->ftol && (rc = ops->factor(ops->ctx, x, lam, 1, &fi)) != TP_OK) break;

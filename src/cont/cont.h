@@ -27,6 +27,20 @@
  * TP_STEP_TOO_SMALL. The corrector is a chord method: it reuses the last
  * factorization while the residual falls fourfold per iteration.
  *
+ * Convergence: the RMS force below ftol and the last step below xtol, or a
+ * force below ftol that no longer falls: the round-off floor, where the
+ * step is noise of size cond(H) eps, or a soft mode with a strong cubic
+ * term, along which Newton stalls (on the wrinkled branch, the phase of
+ * the wrinkles: eigenvalue 1e-6 of the wrinkling modes', a stall at 1e-10
+ * with the state still 7e-4 R0 RMS from its equilibrium, docs/DECISIONS.md).
+ * Such a point meets the user's force tolerance and is accepted; counted
+ * "cont.corrector_stalled". Where the corrector fails from a stable point
+ * (its full steps along such a mode raise the force) and the problem
+ * offers ops.minimize, the step is retried at fixed lambda, the
+ * predictor's, by that descent method (a natural-parameter step, counted
+ * "cont.natural"); the angle and inertia checks apply to its point as to
+ * the corrector's.
+ *
  * Events between two accepted points: a change in the number of negative
  * eigenvalues of H (inertia from the factorization) with tl of one sign is a
  * bifurcation; a sign change of tl is a fold (limit point) in lambda, which
@@ -61,14 +75,19 @@ typedef struct tp_cont_ops {
     int (*eigs)(void *ctx, const double *x, double lam, int k, const double *warm, double *evals,
                 double *evecs);
     /* The bordered system [H(x, lam), col; row^T, d] [y; yl] = [rhs; rhs_l]
-     * solved whole (H assembled at (x, lam), with the factor's shift), valid
-     * where H is singular. Optional (NULL: no fallback). The continuation
-     * uses it only where bordering on H's factorization fails: a solve that
-     * fails (zero pivot) or is non-finite, or a tangent whose lambda part
-     * falls below 1e-8 (H singular to working precision, as exactly at a
-     * fold); counted "cont.bordered_tangent", "cont.bordered_corrector". */
+     * solved whole (H assembled at (x, lam), unshifted), valid where H is
+     * singular. Optional (NULL: no fallback). The continuation uses it only
+     * where bordering on H's factorization fails or is unreliable: a solve
+     * that fails (zero pivot) or is non-finite, or a tangent whose lambda
+     * part falls below 0.3 (near a fold, arclength.c); counted
+     * "cont.bordered_tangent", "cont.bordered_corrector". */
     int (*bsolve)(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
                   const double *rhs, double rhs_l, double *y, double *yl);
+    /* Minimises E(., lam) from x in place by a descent method that stops
+     * where H is not positive definite; *ok = 1 when it converged (RMS
+     * force *res below ftol), *iters its iterations. Optional (NULL: no
+     * natural-parameter fallback). */
+    int (*minimize)(void *ctx, double *x, double lam, int *iters, double *res, int *ok);
 } tp_cont_ops;
 
 typedef struct tp_cont_opts {

@@ -18,6 +18,7 @@ struct tp_cont {
     double *xn, *txn;              /* trial point */
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *warm;                  /* last critical mode (eigen warm start) */
+    char why[240];                 /* the last rejection's reason */
 };
 
 double tpc_dot(const double *a, const double *b, int n);

@@ -93,16 +93,38 @@ static int op_eigs(void *ctx, const double *x, double lam, int k, const double *
     return tp_eigs_smallest(t->r->H, &eo, NULL, 0, warm, ev, vec);
 }
 
-/* The bordered system solved whole (bordered.c), at the factor's shift: the
- * continuation's fallback where H is singular. Reassembles H at (x, lam);
- * the last factorization stays as it was. */
+/* The natural-parameter fallback of the continuation (cont.h): Newton with
+ * the energy line search at fixed lambda, stopping where H is not positive
+ * definite (the point would not be on the stable branch). */
+static int op_minimize(void *ctx, double *x, double lam, int *iters, double *res, int *ok)
+{
+    tube_ctx *t = ctx;
+    tp_run *r = t->r;
+    set_load(t, lam);
+    tp_solve_opts o = { .ftol = r->cs.ftol, .xtol = r->cs.xtol, .maxiter = r->cs.maxiter,
+                        .indefinite = TP_INDEF_STOP, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 1 };
+    tp_solve_stats st;
+    int rc = tp_newton(r->model, r->H, x, &o, &st);
+    *iters = st.iter;
+    *res = st.frms;
+    *ok = !rc && st.reason == TP_CONVERGED;
+    tp_log(2, "  continuation: natural-parameter step at lambda %.10g: %d Newton iterations, rms force %.3e (%s)\n",
+           lam, st.iter, st.frms, tp_reason_name(st.reason));
+    return rc;
+}
+
+/* The bordered system solved whole (bordered.c), with H unshifted: the
+ * continuation's fallback where H is singular or nearly so (near a fold the
+ * floor shift is not small beside H's smallest eigenvalue, cont.h), where
+ * the bordered matrix is still regular. Reassembles H at (x, lam); the last
+ * factorization stays as it was. */
 static int op_bsolve(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
                      const double *rhs, double rhs_l, double *y, double *yl)
 {
     tube_ctx *t = ctx;
     set_load(t, lam);
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
-    if (!rc) rc = tp_hess_bordered_solve(t->r->H, TP_SHIFT_FLOOR * t->r->u.ks, col, row, d, rhs, rhs_l, y, yl);
+    if (!rc) rc = tp_hess_bordered_solve(t->r->H, 0.0, col, row, d, rhs, rhs_l, y, yl);
     return rc;
 }
 
@@ -110,7 +132,8 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
 {
     tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .ctx = t, .energy = op_energy,
                       .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
-                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL, .bsolve = op_bsolve };
+                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL, .bsolve = op_bsolve,
+                      .minimize = op_minimize };
     return o;
 }
 

@@ -151,9 +151,14 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         /* Both criteria on the iterate just reached: its force, and the size
          * of the correction that led to it (a force below tolerance reached
          * by a large step gets one more, small, step). A force below
-         * tolerance that stopped decreasing is the round-off floor: the
-         * step there is noise of size cond(H) eps and cannot shrink. */
-        if (ft < o->ftol && (a * xrms < o->xtol || ft > 0.5 * frms)) { st->reason = TP_CONVERGED; break; }
+         * tolerance that stopped decreasing is the round-off floor, or a
+         * soft mode along which Newton stalls (src/cont/cont.h; counted
+         * "newton.stalled"). */
+        if (ft < o->ftol && (a * xrms < o->xtol || ft > 0.5 * frms)) {
+            if (!(a * xrms < o->xtol)) tp_count("newton.stalled", 1);
+            st->reason = TP_CONVERGED;
+            break;
+        }
         if (!o->quiet) tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g\n", it + 1, E, ft, a * xrms, a, mu);
     }
     tp_time_add("newton", tp_wtime() - t0);
