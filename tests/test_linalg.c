@@ -320,7 +320,8 @@ static void test_solve(void **state)
     tp_hess_free(&H);
 }
 
-/* Sparse part with m negative eigenvalues: LDL^T counts them, LL^T fails. */
+/* Sparse part with m negative eigenvalues: LDL^T and the lifted LL^T count
+ * them, the Cholesky-only LL^T fails. */
 static void test_inertia(void **state)
 {
     (void)state;
@@ -350,14 +351,23 @@ static void test_inertia(void **state)
         double cond = fmax(fabs(ws[0]), fabs(ws[n - 1])) / lo;
         assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
         assert_true(rel_residual(H, nv, Fs, x, b) < 1e-14 * cond + 1e-13);
-        free(Fs);
-        assert_int_equal(tp_hess_factor(H, shift, TP_FACTOR_LLT, &fi), TP_OK);
+        /* the Cholesky-only test fails and says no more */
+        assert_int_equal(tp_hess_factor(H, shift, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
         assert_int_equal(fi.posdef, m == 0);
         assert_int_equal(fi.neg, m == 0 ? 0 : -1);
         if (m > 0) {
             assert_true(fi.minor >= 0 && fi.minor < n);
             assert_int_equal(tp_hess_solve(H, b, x), TP_ERR_NUMERIC);
         }
+        /* the lifted LL^T (hess.c) counts exactly and solves, with LDL^T as
+         * the last resort once m exceeds the lifts one factorization may
+         * add; same residual bound as above */
+        assert_int_equal(tp_hess_factor(H, shift, TP_FACTOR_LLT, &fi), TP_OK);
+        assert_int_equal(fi.posdef, m == 0);
+        assert_int_equal(fi.neg, m);
+        assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
+        assert_true(rel_residual(H, nv, Fs, x, b) < 1e-14 * cond + 1e-13);
+        free(Fs);
     }
     free(F);
     tp_hess_free(&H);
@@ -383,10 +393,12 @@ static void test_inertia_lowrank(void **state)
     to_full(H, nv, V, u0, 0.37); /* fixed-vertex entries must be ignored */
     double c0 = 2 * fabs(w0[0] + shift) + 1;
     assert_int_equal(tp_hess_add_lowrank(H, u0, c0, 0), TP_OK);
-    long fb0 = tp_counter_get("hess.ldlt_fallback");
+    long fb0 = tp_counter_get("hess.ldlt_fallback"), lf0 = tp_counter_get("hess.lift");
     tp_factor_info fi;
     assert_int_equal(tp_hess_factor(H, shift, TP_FACTOR_LLT, &fi), TP_OK);
-    assert_int_equal(tp_counter_get("hess.ldlt_fallback"), fb0 + 1);
+    /* A's one negative eigenvalue is lifted, not handed to LDL^T */
+    assert_int_equal(tp_counter_get("hess.ldlt_fallback"), fb0);
+    assert_int_equal(tp_counter_get("hess.lift"), lf0 + 1);
     assert_int_equal(fi.posdef, 1);
     assert_int_equal(fi.neg, 0);
     lowrank lr[2] = { { u0, c0 }, { u1, 0 } };
@@ -511,19 +523,28 @@ static void test_gauge_nearsingular(void **state)
         double *F = dense_free(H, nv, shift, lr, 2);
         dense_eig(F, n, w, NULL);
         assert_true(w[0] > 0.1 && w[n - 1] / w[0] < 1e3);
-        for (int mode = 0; mode < 2; mode++) {
+        for (int mode = 0; mode < 3; mode++) {
             long d0 = tp_counter_get("hess.smw_deflate"), r0 = tp_counter_get("hess.refine");
             tp_factor_info fi;
             assert_int_equal(tp_hess_factor(H, shift, mode, &fi), TP_OK);
+            if (mode == TP_FACTOR_LLT_ONLY && !fi.posdef) { /* A itself is indefinite */
+                assert_true(offs[t] <= 0); /* 0: its sign is round-off */
+                assert_int_equal(fi.neg, -1);
+                continue;
+            }
             assert_int_equal(fi.posdef, 1);
             assert_int_equal(fi.neg, 0);
-            if (t < 3) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0 + 1);
+            /* the lifted LL^T pins the roll (hess.c): nothing near-null is
+             * left to deflate, and the solve needs no refinement */
+            if (mode == TP_FACTOR_LLT) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
+            else if (t < 3) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0 + 1);
             assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
             /* the full matrix is well conditioned (cond < 1e3): a stable
              * solve leaves ~1e-14; plain SMW lost 1e-2 here */
             assert_true(rel_residual(H, nv, F, x, b) < 1e-12);
             /* 1e-5: below the deflation threshold, refinement takes over */
-            if (t == 3) assert_true(tp_counter_get("hess.refine") > r0);
+            if (t == 3 && mode != TP_FACTOR_LLT) assert_true(tp_counter_get("hess.refine") > r0);
+            if (mode == TP_FACTOR_LLT) assert_int_equal(tp_counter_get("hess.refine"), r0);
         }
         /* the gauge mode is deflated: the reference is the dense spectrum
          * with the gauge eigenvalue pushed out of the way (+1e3 v v^T) */

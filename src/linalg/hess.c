@@ -11,12 +11,16 @@
  * CSC slot p to its block entry so that refilling the values is a gather
  * (parallel, no reduction: bitwise identical for any thread count).
  *
- * Factorization of A = sparse + shift I. TP_FACTOR_LLT: supernodal LL^T
- * with quick return; it only tells whether A > 0 (minor = failing column of
- * the permuted matrix). TP_FACTOR_LDLT: simplicial LDL^T without pivoting;
- * by Sylvester's law the number of negative D(j) is the number of negative
- * eigenvalues of A. Each mode has its own cholmod_factor, analysed on its
- * first use only.
+ * Factorization of A = sparse + shift I. TP_FACTOR_LLT_ONLY: one
+ * supernodal LL^T with quick return; it only tells whether A > 0 (minor =
+ * failing column of the permuted matrix). TP_FACTOR_LDLT: simplicial LDL^T
+ * without pivoting; by Sylvester's law the number of negative D(j) is the
+ * number of negative eigenvalues of A (10-16 times an LL^T at 2-4e4
+ * vertices). TP_FACTOR_LLT: LL^T of the lifted sparse part (below), which
+ * gives the exact inertia and a usable factorization for any nonsingular H;
+ * LDL^T only when TP_LIFT_TRIES LL^T attempts do not make it definite
+ * ("hess.ldlt_fallback"). The supernodal and the simplicial factor each
+ * have their own cholmod_factor, analysed on first use only.
  *
  * Low-rank terms, H + shift I = A + U C U^T, C = diag(c) > 0. With
  * W = A^-1 U and S = C^-1 + U^T W (r x r, Bunch-Kaufman dsytrf):
@@ -26,10 +30,60 @@
  * full matrix is singular exactly when S is (given A nonsingular). The
  * inertia of S is read off the 1x1 and 2x2 blocks of its dsytrf factor.
  *
+ * Lifting (TP_FACTOR_LLT). A's roll mode is near zero (the gauge term that
+ * lifts it is low-rank, not in A) with a sign that changes from state to
+ * state, and on an unstable branch A has H's negative modes too; the LL^T of
+ * A then fails although H may be definite. A term K = sum_l k_l w_l w_l^T
+ * (k_l > 0, w_l a unit vector on the three coordinates of one vertex: in
+ * the diagonal block, so the pattern and its analysis stand) moves between
+ * the parts without changing the matrix:
+ *     H + shift I = B + V D V^T,  B = A + K,  V = [U W_K],  D = diag(C, -k).
+ * The roll lift. With a gauge term u (the generator of the near-null roll
+ * mode v), w = u_p / |u_p| at the vertex p of largest |u_p| and k = ||A||_1:
+ * it pins the roll at p. If A > 0, so is B. If the roll's lambda_1 < 0 is
+ * A's only negative eigenvalue, the formula above with r = 1 gives
+ * neg(B) = pos(1/k + w^T A^-1 w), i.e. B > 0 iff w^T A^-1 w < -1/k, where
+ * w^T A^-1 w ~ (v^T w)^2 / lambda_1 dominates: (v^T w)^2 ~ |u_p|^2 / |u|^2
+ * >= 1/nv against |lambda_1| ~ 1e-10 ks. The mode rises to about
+ * min(k (v^T w)^2, the pinned tube's lowest mode), every other eigenvalue
+ * stays between its old value and the next (Cauchy interlacing), so on a
+ * stable state B > 0 at the first attempt and B is as well conditioned as
+ * H: no near-null direction is left for the deflation below, and the
+ * solves need no refinement.
+ * Coordinate lifts. When the LL^T of B fails at column j of the permuted
+ * matrix (a physical negative mode: an unstable branch), its leading block
+ * of order j is positive definite and its pivot j is d_j <= 0. Lifting that
+ * coordinate (w = e_j) leaves the leading block and changes d_j to d_j + k:
+ * with k > -d_j the failure moves strictly later. The first k is ||A||_1
+ * rounded up to a power of 4 (d_j is not returned by CHOLMOD); a second
+ * failure at the same column multiplies it by 4^5. Each lift is one more
+ * LL^T; a rank-one lift removes at most one negative eigenvalue (Cauchy
+ * interlacing), so A with m negative modes needs at least m lifts, more
+ * where a coordinate sees a mode weakly. They are kept for later
+ * factorizations (at most TP_LIFT_MAX; the list is cleared when full),
+ * since along a branch the failing coordinates stay the same.
+ * Inertia, exactly. With B > 0 (its LL^T completed) and D nonsingular, let
+ * S = D^-1 + V^T B^-1 V and M = [[B, V], [V^T, -D^-1]]. The Schur
+ * complement of B in M is -S, that of -D^-1 is B + V D V^T = H + shift I,
+ * so Haynsworth's additivity gives In(B) + In(-S) = In(M) =
+ * In(-D^-1) + In(H + shift I). Counting negative eigenvalues, with
+ * neg(B) = 0, neg(-S) = pos(S) and neg(-D^-1) = pos(D) = r (C > 0, -k < 0):
+ *     neg(H + shift I) = pos(S) - r,   zero(H + shift I) = zero(S),
+ * the formula above with neg(A) replaced by neg(B) = 0, whatever K (the
+ * choice of K only decides whether the LL^T completes). S is
+ * (r + m) x (r + m) for m lifts. The completed LL^T is backward stable (it
+ * is exactly the factor of B + dB, |dB| ~ eps |B|), which LDL^T without
+ * pivoting is not; the count of S is then as sharp as H's eigenvalues are
+ * clear of its rounding, the limit of every inertia count next to a
+ * singular H. SMW on (B, V, D) solves with the same matrix, and the
+ * residual check below uses it too.
+ *
  * Near-singular A. A gauge term exists to lift a zero mode of the sparse
  * part, so A is often singular to round-off along U: y and W z are then of
  * size 1/lambda_min(A) and cancel (plain SMW lost 2 of 16 digits per
- * refinement step in the test). When ||A||_1 |A^-1 u| / |u| > 1e6, the
+ * refinement step in the test). When ||A||_1 |A^-1 u| / |u| > 1e6 and no
+ * roll lift is in place (with one, a large B^-1 u comes from H's own soft
+ * modes, which B shares: y and x are alike and nothing cancels), the
  * near-null directions Vn of A are taken from W (QR + SVD, one inverse
  * iteration), A is replaced by At = A + Vn (mu I - Lambda) Vn^T, whose
  * inverse P A^-1 P + Vn Vn^T / mu (P = I - Vn Vn^T) is well conditioned,
@@ -44,10 +98,16 @@
  * add_lowrank). An indefinite matrix is not an error (info->posdef = 0). A
  * zero pivot in LDL^T (CHOLMOD stops there and zeroes the rest of D) leaves
  * the inertia unknown: neg = -1, no solve possible; with low-rank terms the
- * same holds even if they would make H regular. A NaN pivot:
+ * same holds even if they would make H regular (a zero pivot of the LL^T,
+ * in TP_FACTOR_LLT, is lifted like a negative one). A NaN pivot:
  * TP_ERR_NUMERIC. A singular S: neg exact, posdef = 0, no solve. A solve
  * after a failed or indefinite LL^T: TP_ERR_NUMERIC. CHOLMOD never prints
  * (print = 0). The object is not thread-safe: one factor/solve at a time.
+ *
+ * Counters. "hess.factor" (calls), "hess.lift" (coordinate lifts added or
+ * raised: one more LL^T each), "hess.lifted" (factorizations completed with
+ * coordinate lifts in place), "hess.ldlt_fallback" (TP_FACTOR_LLT ending in
+ * simplicial LDL^T), "hess.smw_deflate", "hess.refine".
  */
 #include "linalg/linalg.h"
 
@@ -58,6 +118,16 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+
+#define TP_LIFT_MAX 8   /* coordinate lifts remembered: a few negative modes */
+#define TP_LIFT_TRIES 4 /* LL^T attempts per factorization before LDL^T */
+#define TP_LIFT_GROW 1024.0 /* k's factor (4^5) when the lifted column fails again */
+#define TP_LIFT_KMAX 1e9 /* k / ||A||_1 beyond which the lift is given up */
+
+/* One term k w w^T of K: w a unit vector on the three free coordinates
+ * base, base + 1, base + 2 of one vertex (its diagonal block: in the
+ * pattern), k > 0. */
+typedef struct { int base; double w[3], k; } lift;
 
 struct tp_hess {
     int nv, fv, n, nb;
@@ -72,6 +142,14 @@ struct tp_hess {
     int max_rank, rank;
     double *u, *c;          /* u: 3 nv x max_rank (full coordinates) */
     int *gauge;
+
+    /* lifts: the coordinate lifts kept across factorizations, and those of
+     * the last factorization (the roll lift first, if any, then these) */
+    int nlift, nlift_act, roll_act; /* roll_act: act[0] is the roll lift */
+    lift lifts[TP_LIFT_MAX], act[TP_LIFT_MAX + 1];
+    int fell_back;          /* the last TP_FACTOR_LLT ended in LDL^T, H indefinite */
+    double anorm0;          /* ||A||_1 without the lifts */
+    int cap;                /* SMW columns allocated in Uf, W (Qw: cap / 2) */
 
     cholmod_common cc;
     cholmod_sparse *A;
@@ -247,6 +325,8 @@ tp_hess *tp_hess_create(const tp_mesh *m, int fixed_vertex, int max_rank)
     tp_count_declare("hess.ldlt_fallback");
     tp_count_declare("hess.smw_deflate");
     tp_count_declare("hess.refine");
+    tp_count_declare("hess.lift");
+    tp_count_declare("hess.lifted");
 
     long np = (long)m->nv + m->ne + m->nh;
     int *pi = tp_malloc((size_t)np * sizeof *pi), *pj = tp_malloc((size_t)np * sizeof *pj);
@@ -292,6 +372,7 @@ tp_hess *tp_hess_create(const tp_mesh *m, int fixed_vertex, int max_rank)
         H->z = tp_calloc(r2, sizeof *H->z);
         H->cf = tp_calloc(r2, sizeof *H->cf);
         H->ipiv = tp_calloc(r2, sizeof *H->ipiv);
+        H->cap = (int)r2;
         H->bf = tp_malloc((size_t)n * sizeof *H->bf);
         H->xf = tp_malloc((size_t)n * sizeof *H->xf);
         H->rf = tp_malloc((size_t)n * sizeof *H->rf);
@@ -432,8 +513,10 @@ static int fill_values(tp_hess *H, double shift)
             if (Ai[p] != c) cs[Ai[p]] += fabs(Ax[p]);
         }
     for (int c = 0; c < H->n; c++) an = fmax(an, cs[c]);
+    H->anorm0 = an;
     H->anorm1 = an;
     H->hnorm1 = an;
+    H->nlift_act = H->roll_act = 0;
     size_t n3 = (size_t)3 * H->nv;
     for (int q = 0; q < H->rank; q++) {
         const double *u = H->u + n3 * q;
@@ -442,6 +525,29 @@ static int fill_values(tp_hess *H, double shift)
         H->hnorm1 += H->c[q] * l1 * li;
     }
     return TP_OK;
+}
+
+/* B = A + K with K the lifts H->act[0 .. nact), on values just filled (a
+ * refill before every attempt removes an old lift exactly, without the
+ * rounding of (a + k) - k): k w w^T goes into the upper diagonal block,
+ * whose entry (a, b), a <= b, is the (b - a)-th last of column base + b.
+ * D's -k enters the bound on ||H||_1 as well. */
+static void apply_lifts(tp_hess *H, int nact)
+{
+    double *Ax = H->A->x;
+    const SuiteSparse_long *Ap = H->A->p;
+    H->nlift_act = nact;
+    for (int l = 0; l < nact; l++) {
+        const lift *L = &H->act[l];
+        double l1 = 0, li = 0;
+        for (int b = 0; b < 3; b++) {
+            for (int a = 0; a <= b; a++) Ax[Ap[L->base + b + 1] - 1 - (b - a)] += L->k * L->w[a] * L->w[b];
+            l1 += fabs(L->w[b]);
+            li = fmax(li, fabs(L->w[b]));
+        }
+        H->anorm1 += L->k * l1 * li;
+        H->hnorm1 += 2 * L->k * l1 * li;
+    }
 }
 
 typedef struct { int ok, posdef, zero_pivot, neg, minor; } fact_result;
@@ -749,14 +855,36 @@ static int deflate_work(tp_hess *H, double *R, double *X, double *sig, double *t
     return capacitance(H, H->r);
 }
 
+/* Room for q SMW columns (q / 2 of them before deflation). The arrays are
+ * work space, refilled by every smw_setup: nothing to copy. */
+static int ensure_cap(tp_hess *H, int q)
+{
+    if (q <= H->cap) return TP_OK;
+    size_t n = (size_t)H->n, c = (size_t)q, h = (c + 1) / 2;
+    double *Uf = tp_calloc(n * c, sizeof *Uf), *W = tp_calloc(n * c, sizeof *W);
+    double *Qw = tp_calloc(n * h, sizeof *Qw), *S = tp_calloc(c * c, sizeof *S);
+    double *z = tp_calloc(c, sizeof *z), *cf = tp_calloc(c, sizeof *cf);
+    int *ipiv = tp_calloc(c, sizeof *ipiv);
+    if (!Uf || !W || !Qw || !S || !z || !cf || !ipiv) {
+        free(Uf); free(W); free(Qw); free(S); free(z); free(cf); free(ipiv);
+        return TP_ERR_NOMEM;
+    }
+    free(H->Uf); free(H->W); free(H->Qw); free(H->S); free(H->z); free(H->cf); free(H->ipiv);
+    H->Uf = Uf; H->W = W; H->Qw = Qw; H->S = S; H->z = z; H->cf = cf; H->ipiv = ipiv;
+    H->cap = q;
+    return TP_OK;
+}
+
 /* W = A^-1 U, S = C^-1 + U^T W: the inertia of S (for Haynsworth), then the
  * SMW data, deflated when A is nearly singular along U. */
 static int smw_setup(tp_hess *H, int *posS, int *zeroS)
 {
-    int n = H->n, r = H->rank, n3 = 3 * H->nv;
+    int n = H->n, r = H->rank + H->nlift_act, n3 = 3 * H->nv;
+    int rc = ensure_cap(H, 2 * r);
+    if (rc) return rc;
     H->r0 = H->r = r;
     H->ns = 0;
-    for (int q = 0; q < r; q++) {
+    for (int q = 0; q < H->rank; q++) {
         const double *u = H->u + (size_t)n3 * q;
         double *uf = H->Uf + (size_t)n * q;
         for (int v = 0, k = 0; v < H->nv; v++) {
@@ -767,7 +895,14 @@ static int smw_setup(tp_hess *H, int *posS, int *zeroS)
         }
         H->cf[q] = H->c[q];
     }
-    int rc = chol_solve(H, H->Uf, r, H->W, &H->Xr, &H->Yr, &H->Er);
+    for (int l = 0; l < H->nlift_act; l++) { /* V = [U W_K], D = diag(C, -k) */
+        const lift *L = &H->act[l];
+        double *e = H->Uf + (size_t)n * (H->rank + l);
+        memset(e, 0, (size_t)n * sizeof *e);
+        for (int a = 0; a < 3; a++) e[L->base + a] = L->w[a];
+        H->cf[H->rank + l] = -L->k;
+    }
+    rc = chol_solve(H, H->Uf, r, H->W, &H->Xr, &H->Yr, &H->Er);
     if (!rc) rc = capacitance(H, r);
     if (rc) return rc;
     int negS;
@@ -778,7 +913,11 @@ static int smw_setup(tp_hess *H, int *posS, int *zeroS)
         double un = norm2(H->Uf + (size_t)n * q, n);
         if (un > 0) gmax = fmax(gmax, norm2(H->W + (size_t)n * q, n) * H->anorm1 / un);
     }
-    if (gmax > TP_NEAR_NULL) {
+    /* With the roll lifted, a large A^-1 u comes from H's own soft modes,
+     * which B shares with H: y and x = H^-1 b are alike, nothing cancels, and
+     * deflating them would only send every solve through refinement (the
+     * growth check in solve_free stays the safeguard). */
+    if (gmax > TP_NEAR_NULL && !H->roll_act) {
         rc = deflate(H);
         int p2, n2, z2 = 0;
         if (!rc && H->ns > 0) sytrf_inertia(H->S, H->ipiv, H->r, &p2, &n2, &z2);
@@ -792,6 +931,122 @@ static int smw_setup(tp_hess *H, int *posS, int *zeroS)
     return rc;
 }
 
+/* The smallest power of 4 >= x > 0. A lift's k is one: sqrt(k) and 1/k are
+ * then exact, so a coordinate that A does not couple at all (H singular by
+ * structure) gives an exactly zero entry of S, reported as singular, not as
+ * a sign drawn from rounding. */
+static double pow4_above(double x)
+{
+    int e;
+    double f = frexp(x, &e); /* x = f 2^e, f in [0.5, 1) */
+    int l2 = f == 0.5 ? e - 1 : e; /* ceil(log2 x) */
+    int m = l2 >= 0 ? (l2 + 1) / 2 : -((-l2) / 2);
+    return ldexp(1.0, 2 * m);
+}
+
+/* After an LL^T of B = A + K that failed at permuted column `minor`: lifts
+ * that coordinate (k = ||A||_1, rounded up), or raises its k if it is lifted
+ * already (k was below -d_j). Returns 0 when no lift is left to try: the
+ * list is full (it is then cleared, so that the next factorization starts
+ * afresh), or k reached TP_LIFT_KMAX ||A||_1, where d_j < -k means a leading
+ * block so nearly singular that the lifted factor would be useless anyway. */
+static int add_lift(tp_hess *H, int minor)
+{
+    if (minor < 0 || minor >= H->n) return 0;
+    const SuiteSparse_long *perm = H->L[TP_FACTOR_LLT]->Perm;
+    int col = perm ? (int)perm[minor] : minor;
+    double k0 = pow4_above(H->anorm0 > 0 ? H->anorm0 : 1);
+    for (int l = 0; l < H->nlift; l++) {
+        lift *L = &H->lifts[l];
+        if (L->base == col - col % 3 && L->w[col % 3] == 1) {
+            if (!(L->k * TP_LIFT_GROW <= TP_LIFT_KMAX * k0)) return 0;
+            L->k *= TP_LIFT_GROW;
+            tp_count("hess.lift", 1);
+            return 1;
+        }
+    }
+    if (H->nlift == TP_LIFT_MAX) {
+        H->nlift = 0;
+        return 0;
+    }
+    lift *L = &H->lifts[H->nlift++];
+    L->base = col - col % 3;
+    L->w[0] = L->w[1] = L->w[2] = 0;
+    L->w[col % 3] = 1;
+    L->k = k0;
+    tp_count("hess.lift", 1);
+    return 1;
+}
+
+/* The roll lift (header): with a gauge term u, k w w^T with w = u_p / |u_p|
+ * at the vertex p of largest |u_p| (the first, on ties) and k = ||A||_1.
+ * Returns the number of lifts written to H->act (0 or 1). */
+static int roll_lift(tp_hess *H)
+{
+    int g = -1;
+    for (int q = 0; q < H->rank && g < 0; q++)
+        if (H->gauge[q]) g = q;
+    if (g < 0) return 0;
+    const double *u = H->u + (size_t)3 * H->nv * g;
+    int best = -1;
+    double bn = 0;
+    for (int v = 0; v < H->nv; v++) {
+        if (v == H->fv) continue;
+        double s = u[3 * v] * u[3 * v] + u[3 * v + 1] * u[3 * v + 1] + u[3 * v + 2] * u[3 * v + 2];
+        if (s > bn) { bn = s; best = v; }
+    }
+    if (best < 0) return 0;
+    lift *L = &H->act[0];
+    L->base = 3 * free_index(H, best);
+    for (int a = 0; a < 3; a++) L->w[a] = u[3 * best + a] / sqrt(bn);
+    L->k = H->anorm0 > 0 ? H->anorm0 : 1;
+    return 1;
+}
+
+/* LL^T of B = A + K (the roll lift, then the remembered coordinate lifts).
+ * TP_FACTOR_LLT: lifting the failing coordinate and refactoring (at most
+ * TP_LIFT_TRIES attempts in all), then LDL^T of A itself. The coordinate
+ * lifts stay remembered after a fallback: the next factorization starts
+ * with them and adds the rest (approaching an instability, where A's soft
+ * modes dip below 0 one after the other, the lifts of two or three
+ * factorizations add up to a set that works for the rest). Right after a
+ * fallback, though, the first attempt is the only one: on an unstable stretch
+ * (H itself indefinite, its negative modes soft and many-fold: a wrinkling
+ * band) coordinate lifts do not converge and every attempt would be lost;
+ * that one failed LL^T is the probe that notices the return to a stable
+ * branch (a fallback at a definite H lets the lifts try again next time). */
+static int factor_lifted(tp_hess *H, double shift, fact_result *res, int *used)
+{
+    const int tries = H->fell_back ? 1 : TP_LIFT_TRIES;
+    int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
+    int nroll = rc ? 0 : roll_lift(H);
+    *used = TP_FACTOR_LLT;
+    res->posdef = 0;
+    res->minor = H->n;
+    int fm = -1;
+    for (int t = 0; !rc && t < tries; t++) {
+        if (t > 0 && !add_lift(H, res->minor)) break;
+        if (t > 0) rc = fill_values(H, shift);
+        if (rc) break;
+        memcpy(H->act + nroll, H->lifts, (size_t)H->nlift * sizeof *H->lifts);
+        apply_lifts(H, nroll + H->nlift);
+        H->roll_act = nroll;
+        rc = factor_A(H, TP_FACTOR_LLT, res);
+        if (fm < 0) fm = res->minor;
+        if (res->posdef) break;
+    }
+    if (!rc && !res->posdef) {
+        tp_count("hess.ldlt_fallback", 1);
+        *used = TP_FACTOR_LDLT;
+        rc = fill_values(H, shift);
+        if (!rc) rc = factor_A(H, TP_FACTOR_LDLT, res);
+    } else if (!rc && H->nlift > 0) {
+        tp_count("hess.lifted", 1);
+    }
+    res->minor = fm < 0 ? H->n : fm; /* the first attempt's failing column */
+    return rc;
+}
+
 int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 {
     double t0 = tp_wtime();
@@ -800,28 +1055,21 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     H->usable = 0;
     H->mode = -1;
     int rc = TP_OK;
-    const int no_fallback = mode == TP_FACTOR_LLT_ONLY;
-    if (no_fallback) mode = TP_FACTOR_LLT;
-    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT) {
+    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
     } else if (!isfinite(shift)) {
         tp_error_set(TP_ERR_NUMERIC, "hess_factor: shift %g is not finite", shift);
         rc = TP_ERR_NUMERIC;
     }
-    if (!rc) rc = fill_values(H, shift);
 
     fact_result res = { 0 };
-    if (!rc) rc = factor_A(H, mode, &res);
-    int used = mode;
-    if (!rc && mode == TP_FACTOR_LLT && !res.posdef && H->rank > 0 && !no_fallback) {
-        /* A is indefinite, yet A + U C U^T may not be: only the inertia of
-         * A can tell (Haynsworth), and LL^T gives none. */
-        tp_count("hess.ldlt_fallback", 1);
-        int llt_minor = res.minor;
-        used = TP_FACTOR_LDLT;
-        rc = factor_A(H, TP_FACTOR_LDLT, &res);
-        res.minor = llt_minor;
+    int used = mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT;
+    if (!rc && mode == TP_FACTOR_LLT) {
+        rc = factor_lifted(H, shift, &res, &used);
+    } else if (!rc) {
+        rc = fill_values(H, shift);
+        if (!rc) rc = factor_A(H, used, &res);
     }
     if (!rc) {
         fi.nnzL = (long)H->lnz[used];
@@ -830,7 +1078,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
         if (!res.ok) {
             fi.posdef = 0;
             fi.neg = res.neg; /* -1: zero pivot or LL^T failure */
-        } else if (H->rank == 0) {
+        } else if (H->rank + H->nlift_act == 0) {
             H->r = H->r0 = H->ns = 0;
             fi.posdef = res.posdef;
             fi.neg = res.neg;
@@ -839,6 +1087,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
             int posS = 0, zeroS = 0;
             rc = smw_setup(H, &posS, &zeroS);
             if (!rc) {
+                /* Haynsworth: pos(D) = rank, the lifts' -k being negative */
                 fi.neg = res.neg + posS - H->rank;
                 fi.posdef = fi.neg == 0 && zeroS == 0;
                 H->usable = zeroS == 0;
@@ -852,6 +1101,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
         fi.posdef = 0;
         fi.neg = -1;
     }
+    if (mode == TP_FACTOR_LLT) H->fell_back = used == TP_FACTOR_LDLT && fi.neg != 0;
     if (info) *info = fi;
     tp_time_add("linalg.factor", tp_wtime() - t0);
     return rc;
@@ -898,11 +1148,11 @@ static double residual(const tp_hess *H, const double *b, const double *x, doubl
 {
     int n = H->n;
     sparse_matvec(H, x, r);
-    for (int q = 0; q < H->r0; q++) {
+    for (int q = 0; q < H->r0; q++) { /* the low-rank terms and the lifts' -k */
         const double *uq = H->Uf + (size_t)n * q;
         double s = 0;
         for (int k = 0; k < n; k++) s += uq[k] * x[k];
-        s *= H->c[q];
+        s *= H->cf[q];
         for (int k = 0; k < n; k++) r[k] += s * uq[k];
     }
     for (int k = 0; k < n; k++) r[k] = b[k] - r[k];

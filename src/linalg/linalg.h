@@ -22,9 +22,13 @@
 
 typedef struct tp_hess tp_hess;
 
-enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky: fast, tells posdef only */
-       TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia */
-       TP_FACTOR_LLT_ONLY = 2 }; /* LLT without the LDL^T fallback when the sparse part
+enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
+                               one-vertex terms that SMW takes back out ("lifts",
+                               hess.c): the exact inertia and a usable factorization
+                               of any nonsingular H; simplicial LDL^T only as a last
+                               resort ("hess.ldlt_fallback") */
+       TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia (10-16x an LL^T) */
+       TP_FACTOR_LLT_ONLY = 2 }; /* one LLT, neither lifts nor LDL^T when the sparse part
                                     is not posdef (then posdef = 0, neg = -1): for
                                     callers that only need a definite matrix, such as
                                     shifted Newton's trials */

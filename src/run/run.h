@@ -25,7 +25,10 @@
  * six-times slower LDL^T path. The solves are then those of H + s I: Newton
  * converges to the same equilibria (the residual is exact), and the inertia
  * counts the eigenvalues below -s. Event location uses the exact
- * eigenvalues (ARPACK), so the floor does not bias located events. */
+ * eigenvalues (ARPACK), so the floor does not bias located events. (The
+ * lifted LL^T of linalg, TP_FACTOR_LLT, now pins the roll itself, so the
+ * floor no longer decides between Cholesky and LDL^T; it stays so that the
+ * matrix factored, and every result, stays as it was.) */
 #define TP_SHIFT_FLOOR 1e-8
 
 typedef struct tp_run_flags {

@@ -3,11 +3,15 @@
  * Hessian (linalg.h) is the constrained coordinate (its gradient entries are
  * zeroed, so the corrector never moves it).
  *
- * Factorization: of H + s I with the floor shift s (run.h, TP_SHIFT_FLOOR);
- * supernodal LL^T first (the fast path on stable states); when it is not
- * positive definite, simplicial LDL^T, which factors an indefinite
- * nonsingular matrix and gives its exact inertia (linalg falls back to it by
- * itself when there are low-rank terms). Eigenpairs: ARPACK
+ * Factorization: of H + s I with the floor shift s (run.h, TP_SHIFT_FLOOR),
+ * always TP_FACTOR_LLT: a supernodal LL^T of the sparse part lifted by a few
+ * one-vertex terms (hess.c), which factors an indefinite nonsingular H and
+ * gives its exact inertia at Cholesky's price, whether or not the caller
+ * asks for the inertia (the chord corrector does not; describe, event
+ * location and switching do): the inertia comes free with the factor the
+ * solves need. linalg falls back to simplicial LDL^T by itself where the
+ * lifts do not make the sparse part definite ("hess.ldlt_fallback").
+ * Eigenpairs: ARPACK
  * shift-invert at sigma slightly below zero (-1e-7 times the diagonal scale
  * ks), so the eigenvalues nearest zero, negative ones included, converge
  * first; no deflation is needed because the translations are removed by the
@@ -71,10 +75,7 @@ static int op_factor(void *ctx, const double *x, double lam, int want_inertia, t
     const double s = TP_SHIFT_FLOOR * t->r->u.ks;
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
     if (!rc) rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LLT, fi);
-    if (!rc && !fi->posdef && fi->neg < 0) { /* LL^T failed without the low-rank LDL^T fallback */
-        rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LDLT, fi);
-        tp_count("tube.ldlt", 1);
-    }
+    tp_count(want_inertia ? "tube.factor_inertia" : "tube.factor_solve", 1);
     if (!rc && fi->posdef) fi->neg = 0;
     return rc;
 }

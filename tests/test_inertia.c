@@ -1,0 +1,355 @@
+/* test_inertia.c - the lifted Cholesky factorization (TP_FACTOR_LLT,
+ * hess.c) against dense eigenvalues (LAPACKE_dsyevd).
+ *
+ * The situation it exists for: H = A + U C U^T where the sparse part A has
+ * a near-null "roll" direction of either sign, lifted in H by a gauge term
+ * c v v^T, and where H may itself have negative eigenvalues (an unstable
+ * branch). The matrices live on a small triangulated strip (28 vertices,
+ * 81 free coordinates). A0 is stiffness-like (springs on the pattern's
+ * pairs plus 2% random blocks: smooth, global soft modes, as the tube's) or
+ * random (local modes); A = A0 + shift I with shift = -w_q + delta puts q
+ * eigenvalues below the roll's delta, the roll being A0's eigenvector q
+ * (or that vector tilted by 5% random parts, so that the gauge vector is
+ * only close to A's near-null vector, as in the model); a weak ordinary
+ * low-rank term (lid-alignment-like) sits beside the gauge term.
+ *
+ * Checked, stiffness-like, for delta = +-1e-9, 0 (round-off) and +-1e-5 of
+ * the spectrum's scale and q = 0, 1, 2:
+ *  - fi.neg equals the dense count of negative eigenvalues of H + shift I,
+ *    asserted to be clear of 0 (|lambda| > 1e-6 scale) so that the count is
+ *    sharp, and it is q; fi.posdef agrees; LDL^T gives the same count;
+ *  - no simplicial LDL^T was used (hess.ldlt_fallback unchanged), and the
+ *    factor solves H x = b to the residual the solve guarantees;
+ *  - with H definite (q = 0) the roll lift alone does it: no coordinate
+ *    lift, no deflation, no refinement;
+ *  - the lifts are remembered: the same matrix factored again, or the roll's
+ *    sign flipping back and forth, adds no lift;
+ *  - the Cholesky-only mode still fails wherever A is indefinite (neg -1).
+ * Random, with m = 0 ... 30 negative eigenvalues and no low-rank term (the
+ * lifts are then the only SMW columns): exact counts and solves whether the
+ * lifts suffice or LDL^T takes over, at most 3 lifts per factorization, and
+ * LDL^T where no handful of lifts can do (m = 30).
+ */
+#include "testutil.h"
+
+#include <lapacke.h>
+#include <string.h>
+
+#include "core/core.h"
+#include "linalg/linalg.h"
+#include "mesh/mesh.h"
+
+#define ROWS 4
+#define COLS 7
+#define NV (ROWS * COLS)
+#define N3 (3 * NV)
+#define NF (N3 - 3)
+#define FIXED 5
+
+typedef struct {
+    tp_mesh m;
+    int edge[2 * 256], hinge[4 * 256];
+} strip;
+
+/* Triangulated strip; every interior edge's two opposite vertices form a
+ * hinge pair (all the pattern reads). */
+static void strip_build(strip *s)
+{
+    memset(s, 0, sizeof *s);
+    int tri[3 * 128], nt = 0;
+    for (int x = 0; x + 1 < COLS; x++)
+        for (int y = 0; y + 1 < ROWS; y++) {
+            int a = x * ROWS + y, b = a + ROWS, c = a + 1, d = b + 1;
+            int t[6] = { a, b, d, a, d, c };
+            memcpy(tri + 3 * nt, t, sizeof t);
+            nt += 2;
+        }
+    int ne = 0, nh = 0;
+    for (int t = 0; t < nt; t++)
+        for (int q = 0; q < 3; q++) {
+            int i = tri[3 * t + q], j = tri[3 * t + (q + 1) % 3];
+            int lo = i < j ? i : j, hi = i < j ? j : i, dup = 0;
+            for (int e = 0; e < ne; e++) dup |= s->edge[2 * e] == lo && s->edge[2 * e + 1] == hi;
+            if (!dup) { s->edge[2 * ne] = lo; s->edge[2 * ne + 1] = hi; ne++; }
+            for (int u = t + 1; u < nt; u++)
+                for (int r = 0; r < 3; r++)
+                    if (tri[3 * u + r] == j && tri[3 * u + (r + 1) % 3] == i) {
+                        int *h = s->hinge + 4 * nh++;
+                        h[0] = i; h[1] = j;
+                        h[2] = tri[3 * t + (q + 2) % 3];
+                        h[3] = tri[3 * u + (r + 2) % 3];
+                    }
+        }
+    s->m.nv = NV;
+    s->m.ne = ne;
+    s->m.nh = nh;
+    s->m.edge = s->edge;
+    s->m.hinge = s->hinge;
+}
+
+/* Free coordinate k -> full coordinate. */
+static int full_of(int k) { return k < 3 * FIXED ? k : k + 3; }
+
+/* The blocks of a stiffness-like matrix: springs on every pair of the
+ * pattern, sum w_ij (e_i - e_j)(e_i - e_j)^T (x) diag(1, 1.31, 1.73) (the
+ * directions' weights split the triply degenerate spectrum), plus `noise`
+ * times random symmetric blocks. With noise 0.02 its lowest modes are
+ * smooth and global, soft against the scale (like the tube's: the fixed
+ * vertex grounds the translations); with noise 1 and a diagonal made
+ * dominant it is a random matrix whose modes are local. */
+static void fill_blocks(tp_hess *H, uint64_t seed, double noise)
+{
+    uint64_t s = seed;
+    const double dir[3] = { 1, 1.31, 1.73 };
+    double *B = tp_hess_blocks(H), rowsum[N3] = { 0 };
+    tp_hess_zero(H);
+    for (int b = 0; b < tp_hess_nblocks(H); b++) {
+        int i, j;
+        tp_hess_block_ij(H, b, &i, &j);
+        for (int a = 0; a < 3; a++)
+            for (int c = 0; c < 3; c++) B[9 * b + 3 * a + c] = noise * tu_rand(&s);
+        if (i == j)
+            for (int a = 0; a < 3; a++)
+                for (int c = 0; c < a; c++) B[9 * b + 3 * a + c] = B[9 * b + 3 * c + a];
+        for (int a = 0; a < 3; a++)
+            for (int c = 0; c < 3; c++) {
+                if (i == j && a == c) continue;
+                double v = fabs(B[9 * b + 3 * a + c]);
+                if (i == j) { if (c > a) { rowsum[3 * i + a] += v; rowsum[3 * i + c] += v; } }
+                else { rowsum[3 * i + a] += v; rowsum[3 * j + c] += v; }
+            }
+    }
+    for (int b = 0; b < tp_hess_nblocks(H); b++) {
+        int i, j;
+        tp_hess_block_ij(H, b, &i, &j);
+        if (i == j) continue;
+        double w = 1 + 0.5 * tu_rand(&s);
+        int bi = tp_hess_block_index(H, i, i), bj = tp_hess_block_index(H, j, j);
+        for (int a = 0; a < 3; a++) {
+            B[9 * b + 4 * a] -= w * dir[a];
+            B[9 * bi + 4 * a] += w * dir[a];
+            B[9 * bj + 4 * a] += w * dir[a];
+        }
+    }
+    if (noise >= 1)
+        for (int i = 0; i < NV; i++) {
+            int b = tp_hess_block_index(H, i, i);
+            for (int a = 0; a < 3; a++) B[9 * b + 4 * a] += rowsum[3 * i + a] + 0.3;
+        }
+}
+
+/* Dense free-coordinate matrix (row-major = column-major: symmetric) of the
+ * blocks + shift I + sum c_q u_q u_q^T. */
+static void dense(tp_hess *H, double shift, double *F)
+{
+    memset(F, 0, sizeof(double) * NF * NF);
+    const double *B = tp_hess_blocks(H);
+    for (int b = 0; b < tp_hess_nblocks(H); b++) {
+        int i, j;
+        tp_hess_block_ij(H, b, &i, &j);
+        if (i == FIXED || j == FIXED) continue;
+        int fi = 3 * (i - (i > FIXED)), fj = 3 * (j - (j > FIXED));
+        for (int a = 0; a < 3; a++)
+            for (int c = 0; c < 3; c++) {
+                if (i == j && c < a) continue; /* the diagonal block's upper half */
+                double v = B[9 * b + 3 * a + c];
+                F[(fi + a) * NF + fj + c] = F[(fj + c) * NF + fi + a] = v;
+            }
+    }
+    for (int k = 0; k < NF; k++) F[k * NF + k] += shift;
+    for (int q = 0; q < tp_hess_rank(H); q++) {
+        double c;
+        const double *u = tp_hess_lowrank(H, q, &c, NULL);
+        for (int i = 0; i < NF; i++)
+            for (int j = 0; j < NF; j++) F[i * NF + j] += c * u[full_of(i)] * u[full_of(j)];
+    }
+}
+
+static void eig(const double *F, double *w, double *V)
+{
+    double *A = malloc(sizeof(double) * NF * NF);
+    memcpy(A, F, sizeof(double) * NF * NF);
+    assert_int_equal(LAPACKE_dsyevd(LAPACK_COL_MAJOR, V ? 'V' : 'N', 'U', NF, A, NF, w), 0);
+    if (V) memcpy(V, A, sizeof(double) * NF * NF); /* column q = eigenvector q */
+    free(A);
+}
+
+typedef struct {
+    tp_hess *H;
+    double noise;
+    double w0[NF], *V0; /* spectrum and eigenvectors of the unshifted blocks */
+    double roll[N3], u2[N3], b[N3];
+    uint64_t seed;
+} scene;
+
+/* The roll: A0's eigenvector q (full coordinates, zero at the fixed vertex),
+ * perturbed by `tilt` random parts so that A's near-null vector is only
+ * close to the gauge vector, as in the model; the second term leans on
+ * everything. */
+static void scene_init(scene *sc, strip *s, int q, double tilt, double noise)
+{
+    strip_build(s);
+    sc->H = tp_hess_create(&s->m, FIXED, 3);
+    assert_non_null(sc->H);
+    sc->seed = 91;
+    sc->noise = noise;
+    fill_blocks(sc->H, sc->seed, noise);
+    double *F = malloc(sizeof(double) * NF * NF);
+    sc->V0 = malloc(sizeof(double) * NF * NF);
+    dense(sc->H, 0, F);
+    eig(F, sc->w0, sc->V0);
+    free(F);
+    uint64_t r = 97;
+    memset(sc->roll, 0, sizeof sc->roll);
+    for (int k = 0; k < NF; k++) sc->roll[full_of(k)] = sc->V0[q * NF + k] + tilt * tu_rand(&r) / sqrt(NF);
+    double n2 = 0;
+    for (int k = 0; k < N3; k++) { sc->u2[k] = tu_rand(&r); n2 += sc->u2[k] * sc->u2[k]; }
+    for (int k = 0; k < N3; k++) sc->u2[k] /= sqrt(n2);
+    for (int k = 0; k < N3; k++) sc->b[k] = tu_rand(&r);
+}
+
+static void scene_free(scene *sc)
+{
+    tp_hess_free(&sc->H);
+    free(sc->V0);
+}
+
+/* Refills the blocks and the two low-rank terms: the gauge term with the
+ * scale's c (it lifts the roll well clear of 0) and a unit vector with
+ * c = 1e-4 of the scale, too weak to lift any of A's negative modes (their
+ * gaps are larger, asserted through the count). */
+static void scene_fill(scene *sc)
+{
+    double scale = sc->w0[NF - 1];
+    fill_blocks(sc->H, sc->seed, sc->noise);
+    assert_int_equal(tp_hess_add_lowrank(sc->H, sc->roll, scale, 1), TP_OK);
+    assert_int_equal(tp_hess_add_lowrank(sc->H, sc->u2, 1e-4 * scale, 0), TP_OK);
+}
+
+/* Factors H + shift I in `mode` and checks the count against the dense
+ * spectrum and the solve's residual; returns the dense count. */
+static int check_factor(scene *sc, double shift, int mode)
+{
+    double *F = malloc(sizeof(double) * NF * NF), w[NF];
+    dense(sc->H, shift, F);
+    eig(F, w, NULL);
+    double scale = fmax(fabs(w[0]), fabs(w[NF - 1])), lo = INFINITY;
+    int ref = 0;
+    for (int i = 0; i < NF; i++) {
+        ref += w[i] < 0;
+        lo = fmin(lo, fabs(w[i]));
+    }
+    assert_true(lo > 1e-6 * scale); /* the count is sharp */
+    tp_factor_info fi;
+    assert_int_equal(tp_hess_factor(sc->H, shift, mode, &fi), TP_OK);
+    assert_int_equal(fi.neg, ref);
+    assert_int_equal(fi.posdef, ref == 0);
+    double x[N3];
+    assert_int_equal(tp_hess_solve(sc->H, sc->b, x), TP_OK);
+    /* ||F x - b|| / ||b|| against what the solve guarantees: a residual
+     * check refines SMW down to 16 eps (h |x| + |b|), h the bound on
+     * ||H||_1 (up to sqrt(n) = 9 times the 2-norm here, and the gauge
+     * term's |u|_1 |u|_inf), so about 16 * 9 eps cond = 3.2e-14 cond (cond
+     * <= 1e6 by the assertion above); 5e-14 cond + 1e-13 leaves a margin */
+    double rr = 0, bb = 0;
+    for (int i = 0; i < NF; i++) {
+        double t = -sc->b[full_of(i)];
+        for (int j = 0; j < NF; j++) t += F[i * NF + j] * x[full_of(j)];
+        rr += t * t;
+        bb += sc->b[full_of(i)] * sc->b[full_of(i)];
+    }
+    assert_true(sqrt(rr / bb) < 5e-14 * (scale / lo) + 1e-13);
+    free(F);
+    return ref;
+}
+
+/* The stiffness-like matrix: the roll near null with either sign (and
+ * exactly at round-off), 0 to 2 physical negative modes below it. */
+static void test_roll_both_signs(void **state)
+{
+    (void)state;
+    const double deltas[] = { 1e-9, -1e-9, 0, 1e-5, -1e-5 };
+    const double tilts[] = { 0, 0.05 };
+    for (int q = 0; q <= 2; q++)
+        for (int t = 0; t < 2; t++) {
+            strip s;
+            scene sc;
+            scene_init(&sc, &s, q, tilts[t], 0.02);
+            double scale = sc.w0[NF - 1];
+            for (int d = 0; d < 5; d++) {
+                /* A = A0 + shift I: q eigenvalues below the roll's delta */
+                double shift = -sc.w0[q] + deltas[d] * scale;
+                scene_fill(&sc);
+                long fb = tp_counter_get("hess.ldlt_fallback"), l0 = tp_counter_get("hess.lift");
+                long d0 = tp_counter_get("hess.smw_deflate"), r0 = tp_counter_get("hess.refine");
+                int ref = check_factor(&sc, shift, TP_FACTOR_LLT);
+                /* the gauge term lifts the roll: H's negatives are the q below it */
+                assert_int_equal(ref, q);
+                assert_int_equal(tp_counter_get("hess.ldlt_fallback"), fb);
+                if (q == 0) {
+                    assert_int_equal(tp_counter_get("hess.lift"), l0);
+                    assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
+                    assert_int_equal(tp_counter_get("hess.refine"), r0);
+                }
+                /* again: the remembered lifts make the first LL^T complete */
+                long lf = tp_counter_get("hess.lift");
+                check_factor(&sc, shift, TP_FACTOR_LLT);
+                assert_int_equal(tp_counter_get("hess.lift"), lf);
+                /* LDL^T agrees (its solves, unpivoted on a nearly singular A,
+                 * are not what is tested here); Cholesky-only fails where A
+                 * is indefinite */
+                tp_factor_info fi;
+                assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_LDLT, &fi), TP_OK);
+                assert_int_equal(fi.neg, ref);
+                assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
+                if (q > 0 || deltas[d] < 0) {
+                    assert_int_equal(fi.posdef, 0);
+                    assert_int_equal(fi.neg, -1);
+                }
+            }
+            /* the roll's sign flipping from state to state costs no new lift */
+            long lf = tp_counter_get("hess.lift");
+            for (int d = 0; d < 6; d++) {
+                scene_fill(&sc);
+                check_factor(&sc, -sc.w0[q] + (d % 2 ? -1e-9 : 1e-9) * scale, TP_FACTOR_LLT);
+            }
+            assert_int_equal(tp_counter_get("hess.lift"), lf);
+            scene_free(&sc);
+        }
+}
+
+/* A random matrix (local modes) with m negative eigenvalues and no low-rank
+ * term: the lifts are then the only SMW columns. Where they do not make the
+ * sparse part definite within one factorization's attempts, LDL^T counts;
+ * either way the count is exact and the matrix solves, and the attempts
+ * are bounded (at most TP_LIFT_TRIES - 1 = 3 lifts per factorization). */
+static void test_random_negative(void **state)
+{
+    (void)state;
+    strip s;
+    scene sc;
+    scene_init(&sc, &s, 0, 0, 1.0);
+    const int ms[] = { 0, 1, 2, 5, 12, 30 };
+    for (int t = 0; t < 6; t++) {
+        int m = ms[t];
+        fill_blocks(sc.H, sc.seed, sc.noise);
+        double shift = m == 0 ? -0.5 * sc.w0[0] : -0.5 * (sc.w0[m - 1] + sc.w0[m]);
+        long lf = tp_counter_get("hess.lift");
+        assert_int_equal(check_factor(&sc, shift, TP_FACTOR_LLT), m);
+        assert_true(tp_counter_get("hess.lift") - lf <= 3);
+    }
+    /* the lifts can only fall short of the 30 negative modes: LDL^T */
+    long fb = tp_counter_get("hess.ldlt_fallback");
+    assert_int_equal(check_factor(&sc, -0.5 * (sc.w0[29] + sc.w0[30]), TP_FACTOR_LLT), 30);
+    assert_int_equal(tp_counter_get("hess.ldlt_fallback"), fb + 1);
+    scene_free(&sc);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_roll_both_signs),
+        cmocka_unit_test(test_random_negative),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
