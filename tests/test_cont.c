@@ -157,7 +157,8 @@ static void run_fold(double u0, int dir)
         if (ev == TP_EVENT_FOLD) {
             tp_event e;
             assert_int_equal(tp_cont_locate(c, TP_EVENT_FOLD, &e), TP_OK);
-            /* The limit point is l = 1 in closed form. */
+            /* The limit point is l = 1 in closed form, bracketed to event_tol. */
+            assert_true(e.located);
             assert_close(e.lam, 1.0, 1e-8);
             assert_close(e.x[0], 0.0, 1e-4); /* u ~ sqrt(l - 1): 1e-8 in l is 1e-4 in u */
             assert_non_null(e.mode);

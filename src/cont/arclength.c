@@ -380,12 +380,12 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         if (ok) {
             rc = tpc_tangent(c, c->xn, ln, c->tx, c->tl, c->txn, &tln);
             if (rc) return rc;
-            double cosang = c->w * tpc_dot(c->txn, c->tx, n) + tln * c->tl;
-            if (acos(fmax(-1.0, fmin(1.0, cosang))) > c->o.max_angle && c->ds > 2 * c->o.ds_min) {
+            const double cosang = c->w * tpc_dot(c->txn, c->tx, n) + tln * c->tl;
+            const double angle = acos(fmax(-1.0, fmin(1.0, cosang)));
+            if (angle > c->o.max_angle && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_angle", 1);
-                snprintf(c->why, sizeof c->why, "tangent turned %.3g rad (max_angle %.3g)",
-                         acos(fmax(-1.0, fmin(1.0, cosang))), c->o.max_angle);
+                snprintf(c->why, sizeof c->why, "tangent turned %.3g rad (max_angle %.3g)", angle, c->o.max_angle);
             }
             /* Several eigenvalues crossing zero in one step: retry shorter so
              * that each crossing is bracketed alone, down to ds0/4 (below

@@ -125,6 +125,7 @@ typedef struct tp_event {
     double *mode;             /* critical eigenvector (n), or NULL */
     int iterations;           /* test-function evaluations */
     double lam_bracket[2];
+    int located;              /* the bracket narrowed to event_tol (else a corrector failure stopped it) */
 } tp_event;
 
 typedef struct tp_cont tp_cont;

@@ -14,8 +14,8 @@
  * located point is the end with the smaller |f|.
  *
  * Failure modes: a corrector failure inside the bracket stops the location
- * with the bracket found so far (reported as such in ev->iterations and
- * lam_bracket); errors are returned.
+ * with the bracket found so far (ev->located = 0; ev->iterations and
+ * lam_bracket say how far it got); errors are returned.
  */
 #include "cont/cont_internal.h"
 
@@ -139,7 +139,10 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
     const int continuous = kind == TP_EVENT_FOLD || c->ops.eigs != NULL; /* else f is a sign */
     int side = 0, it;
     for (it = 0; it < 60 && lo.ok && hi.ok; it++) {
-        if (fabs(hi.lam - lo.lam) <= c->o.event_tol * fmax(fabs(hi.lam), 1e-8) && it > 0) break;
+        if (fabs(hi.lam - lo.lam) <= c->o.event_tol * fmax(fabs(hi.lam), 1e-8) && it > 0) {
+            ev->located = 1;
+            break;
+        }
         double s;
         if (continuous && lo.f * hi.f < 0)
             s = shi - hi.f * (shi - slo) / (hi.f - lo.f);

@@ -423,16 +423,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     cJSON_AddNumberToObject(e, "theta_bracket_deg_lo", ev.lam_bracket[0] / DEG);
     cJSON_AddNumberToObject(e, "theta_bracket_deg_hi", ev.lam_bracket[1] / DEG);
     cJSON_AddNumberToObject(e, "location_evaluations", ev.iterations);
-    /* The bracket the location reached: narrower than event_tol (relative),
-     * or not, when a corrector failure inside it stopped the location. */
-    const double width = fabs(ev.lam_bracket[1] - ev.lam_bracket[0]);
-    const int located = width <= 2 * r->cs.event_tol * fmax(fabs(ev.lam), 1e-8);
-    cJSON_AddBoolToObject(e, "located", located);
-    if (!located)
+    cJSON_AddBoolToObject(e, "located", ev.located);
+    if (!ev.located)
         tp_run_warn(r, "event %d: located only to within %.3g deg (analysis.event_tol %.3g relative asks for %.3g deg): "
-                       "the corrector failed inside the bracket [%.6f, %.6f] deg",
-                    id, width / DEG, r->cs.event_tol, r->cs.event_tol * fabs(ev.lam) / DEG, ev.lam_bracket[0] / DEG,
-                    ev.lam_bracket[1] / DEG);
+                       "the location stopped inside the bracket [%.6f, %.6f] deg",
+                    id, fabs(ev.lam_bracket[1] - ev.lam_bracket[0]) / DEG, r->cs.event_tol,
+                    r->cs.event_tol * fabs(ev.lam) / DEG, ev.lam_bracket[0] / DEG, ev.lam_bracket[1] / DEG);
     cJSON_AddNumberToObject(e, "gamma_deg", o.gamma / DEG);
     cJSON_AddNumberToObject(e, "kappa_hat_lids", o.kappa_lids);
     cJSON_AddNumberToObject(e, "K_hat_lids", o.K_lids);
