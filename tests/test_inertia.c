@@ -1,5 +1,5 @@
 /* test_inertia.c - the lifted Cholesky factorization (TP_FACTOR_LLT,
- * hess.c) against dense eigenvalues (LAPACKE_dsyevd).
+ * factor.c) against dense eigenvalues (LAPACKE_dsyevd).
  *
  * The situation it exists for: H = A + U C U^T where the sparse part A has
  * a near-null "roll" direction of either sign, lifted in H by a gauge term

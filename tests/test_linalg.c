@@ -359,7 +359,7 @@ static void test_inertia(void **state)
             assert_true(fi.minor >= 0 && fi.minor < n);
             assert_int_equal(tp_hess_solve(H, b, x), TP_ERR_NUMERIC);
         }
-        /* the lifted LL^T (hess.c) counts exactly and solves, with LDL^T as
+        /* the lifted LL^T (factor.c) counts exactly and solves, with LDL^T as
          * the last resort once m exceeds the lifts one factorization may
          * add; same residual bound as above */
         assert_int_equal(tp_hess_factor(H, shift, TP_FACTOR_LLT, &fi), TP_OK);
@@ -534,7 +534,7 @@ static void test_gauge_nearsingular(void **state)
             }
             assert_int_equal(fi.posdef, 1);
             assert_int_equal(fi.neg, 0);
-            /* the lifted LL^T pins the roll (hess.c): nothing near-null is
+            /* the lifted LL^T pins the roll (factor.c): nothing near-null is
              * left to deflate, and the solve needs no refinement */
             if (mode == TP_FACTOR_LLT) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
             else if (t < 3) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0 + 1);

@@ -24,7 +24,7 @@ typedef struct tp_hess tp_hess;
 
 enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                one-vertex terms that SMW takes back out ("lifts",
-                               hess.c): the exact inertia and a usable factorization
+                               factor.c): the exact inertia and a usable factorization
                                of any nonsingular H; simplicial LDL^T only as a last
                                resort ("hess.ldlt_fallback") */
        TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia (10-16x an LL^T) */

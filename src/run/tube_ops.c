@@ -5,7 +5,7 @@
  *
  * Factorization: of H + s I with the floor shift s (run.h, TP_SHIFT_FLOOR),
  * always TP_FACTOR_LLT: a supernodal LL^T of the sparse part lifted by a few
- * one-vertex terms (hess.c), which factors an indefinite nonsingular H and
+ * one-vertex terms (factor.c), which factors an indefinite nonsingular H and
  * gives its exact inertia at Cholesky's price, whether or not the caller
  * asks for the inertia (the chord corrector does not; describe, event
  * location and switching do): the inertia comes free with the factor the
