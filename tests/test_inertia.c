@@ -296,15 +296,19 @@ static void test_roll_both_signs(void **state)
                 check_factor(&sc, shift, TP_FACTOR_LLT);
                 assert_int_equal(tp_counter_get("hess.lift"), lf);
                 /* LDL^T agrees (its solves, unpivoted on a nearly singular A,
-                 * are not what is tested here); Cholesky-only fails where A
-                 * is indefinite */
+                 * are not what is tested here); Cholesky-only, with the roll
+                 * lift alone, fails where H has physical negative modes and
+                 * counts exactly where the roll is A's only one */
                 tp_factor_info fi;
                 assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_LDLT, &fi), TP_OK);
                 assert_int_equal(fi.neg, ref);
                 assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
-                if (q > 0 || deltas[d] < 0) {
+                if (q > 0) {
                     assert_int_equal(fi.posdef, 0);
                     assert_int_equal(fi.neg, -1);
+                } else {
+                    assert_int_equal(fi.posdef, 1);
+                    assert_int_equal(fi.neg, 0);
                 }
             }
             /* the roll's sign flipping from state to state costs no new lift */

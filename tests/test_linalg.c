@@ -527,24 +527,23 @@ static void test_gauge_nearsingular(void **state)
             long d0 = tp_counter_get("hess.smw_deflate"), r0 = tp_counter_get("hess.refine");
             tp_factor_info fi;
             assert_int_equal(tp_hess_factor(H, shift, mode, &fi), TP_OK);
-            if (mode == TP_FACTOR_LLT_ONLY && !fi.posdef) { /* A itself is indefinite */
-                assert_true(offs[t] <= 0); /* 0: its sign is round-off */
-                assert_int_equal(fi.neg, -1);
-                continue;
-            }
+            /* A itself is indefinite for offs <= 0 (0: its sign is round-off);
+             * the roll lift makes every mode but LDL^T factor A + K > 0 */
             assert_int_equal(fi.posdef, 1);
             assert_int_equal(fi.neg, 0);
-            /* the lifted LL^T pins the roll (factor.c): nothing near-null is
-             * left to deflate, and the solve needs no refinement */
-            if (mode == TP_FACTOR_LLT) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
+            /* the lifted LL^T pins the roll (factor.c), the Cholesky-only one
+             * too: nothing near-null is left to deflate, and the solve needs
+             * no refinement; LDL^T of A deflates */
+            int lifted = mode != TP_FACTOR_LDLT;
+            if (lifted) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
             else if (t < 3) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0 + 1);
             assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
             /* the full matrix is well conditioned (cond < 1e3): a stable
              * solve leaves ~1e-14; plain SMW lost 1e-2 here */
             assert_true(rel_residual(H, nv, F, x, b) < 1e-12);
             /* 1e-5: below the deflation threshold, refinement takes over */
-            if (t == 3 && mode != TP_FACTOR_LLT) assert_true(tp_counter_get("hess.refine") > r0);
-            if (mode == TP_FACTOR_LLT) assert_int_equal(tp_counter_get("hess.refine"), r0);
+            if (t == 3 && !lifted) assert_true(tp_counter_get("hess.refine") > r0);
+            if (lifted) assert_int_equal(tp_counter_get("hess.refine"), r0);
         }
         /* the gauge mode is deflated: the reference is the dense spectrum
          * with the gauge eigenvalue pushed out of the way (+1e3 v v^T) */

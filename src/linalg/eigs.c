@@ -114,14 +114,15 @@ static int apply_op(op_ctx *o, const double *x, double *y)
  * no eigenvalue lies below sigma. With sigma a tiny negative shift and H
  * indefinite (an unstable branch, just past a bifurcation) the negative
  * eigenvalues, farther from sigma than the small positive ones, would be
- * missed. So while the sparse part A - sigma I is not positive definite
- * sigma moves down by decades (at most 30), each try one supernodal LL^T
- * with quick return and no LDL^T fallback: the low-rank terms are positive
- * semidefinite (C > 0), so A - sigma I > 0 implies H - sigma I > 0. Where
- * only the low-rank terms make H definite (a gauge mode of A slightly
- * negative off equilibrium) sigma ends below that mode of A instead, still
- * below H's spectrum; it costs ARPACK a few more iterations, never the
- * simplicial LDL^T (10x an LL^T) that the inertia would. Counted as
+ * missed. So while H - sigma I is not found positive definite sigma moves
+ * down by decades (at most 30), each try one supernodal LL^T of the sparse
+ * part with the roll lift (TP_FACTOR_LLT_ONLY, factor.c), quick return and
+ * no LDL^T fallback. When that LL^T completes the inertia of H - sigma I is
+ * exact; the roll lift keeps A's round-off roll mode from failing it, and
+ * leaves no near-null direction for the solves to deflate and refine. A
+ * failure is taken as "not definite" (an H with physical negative modes
+ * below sigma): it costs a lower sigma and a few ARPACK iterations, never
+ * the simplicial LDL^T (10x an LL^T) that the inertia would. Counted as
  * "eigs.sigma_lowered". */
 static int factor_below_spectrum(tp_hess *H, double *sigma)
 {

@@ -11,8 +11,13 @@
  * the lifts here and the deflation and refinement in smw.c.
  *
  * Factorization of A = sparse + shift I. TP_FACTOR_LLT_ONLY: one
- * supernodal LL^T with quick return; it only tells whether A > 0 (minor =
- * failing column of the permuted matrix). TP_FACTOR_LDLT: simplicial LDL^T
+ * supernodal LL^T of A plus the roll lift (below) with quick return; it
+ * tells whether A + K > 0 (minor = failing column of the permuted matrix)
+ * and, when it is, the exact inertia of H + shift I, as TP_FACTOR_LLT does
+ * (no coordinate lift, no LDL^T). Without the roll lift it answered for A,
+ * whose roll mode has a round-off sign, and its solves deflated that
+ * near-null direction and refined (2.5 steps per eigen-solver solve, bench
+ * item 5). TP_FACTOR_LDLT: simplicial LDL^T
  * without pivoting; by Sylvester's law the number of negative D(j) is the
  * number of negative eigenvalues of A (10-16 times an LL^T at 2-4e4
  * vertices). TP_FACTOR_LLT: LL^T of the lifted sparse part (below), which
@@ -376,6 +381,11 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
         rc = factor_lifted(H, shift, &res, &used);
     } else if (!rc) {
         rc = fill_values(H, shift);
+        if (!rc && mode == TP_FACTOR_LLT_ONLY) { /* the roll lift alone (header) */
+            int nroll = roll_lift(H);
+            apply_lifts(H, nroll);
+            H->roll_act = nroll;
+        }
         if (!rc) rc = factor_A(H, used, &res);
     }
     if (!rc) {

@@ -10,8 +10,10 @@
  *
  * Indefinite Hessians: a stable equilibrium has H positive definite on the
  * free coordinates, but the iterates on the way there need not. The
- * factorizations are Cholesky only (TP_FACTOR_LLT_ONLY): Newton needs a
- * definite matrix, never the inertia, so the slow LDL^T fallback is skipped. With
+ * factorizations are Cholesky only (TP_FACTOR_LLT_ONLY, with the roll lift
+ * that keeps the gauge mode's round-off sign from failing them): Newton
+ * needs a definite matrix, never the inertia, so the slow LDL^T fallback is
+ * skipped. With
  * TP_INDEF_SHIFT the solver factors H + mu I, raising mu tenfold from a
  * small multiple of the diagonal scale until the factorization succeeds:
  * the step is then a descent direction (Levenberg-Marquardt style). Later
