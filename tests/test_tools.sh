@@ -18,7 +18,13 @@
 #  - a corrupt branch.csv (short row, non-number) and a missing summary.json give a non-zero
 #    exit and a message naming the file;
 #  - collect.py writes sweep.csv with the relative difference (K_w - p/2)/(p/2) = 0.2 for the
-#    synthetic K_w = 0.06 at p = 0.1 (exact in binary to ~1e-15: tolerance 1e-12);
+#    synthetic K_w = 0.06 at p = 0.1 (exact in binary to ~1e-15: tolerance 1e-12); the
+#    sinusoidal branch's lambda_sin (median of lambda > 0 over b1's rows before the next event,
+#    cut there by the inertia change, or by theta when branch.csv has no neg), lambda_sin_n and
+#    A_sin_end on runs with known lambdas (the same doubles: compared exactly), Seide-
+#    Weingarten's lambda_sw R; states and mws_before_kink for an MWS-then-kink run (1), a
+#    wrinkling-then-kink run (0), a run stopped at a folded innermost line (0) and runs with
+#    neither (empty); wavelength.png; a corrupt or missing branch.csv named, the run left out;
 #  - tools/sweep --slurm writes an array script of 3 x 2 = 6 tasks, a 6-line index, and runs
 #    nothing;
 #  - tp_cmd_plot (compiled here with a tiny driver, if gcc exists) finds tools/ through
@@ -280,20 +286,109 @@ mkdir -p "$T/across"
 if $PY "$ROOT/tools/plot.py" --quiet --out "$T/across" "$R" "$R2" > "$T/out" 2>&1 \
    && is_png "$T/across/onset.png"; then ok "plot.py across runs: onset.png"
 else fail "plot.py across runs: $(cat "$T/out")"; fi
-if $PY "$ROOT/tools/collect.py" --quiet --out "$T/across" "$R" "$R2" > "$T/out" 2>&1; then
+# R3: wrinkling -> multi-wavelength -> kink. b1's rows before the fold (event 2, theta 6.2)
+# carry lambda 0.31 0.29 0.30 0.28 0.27 and a 0 (no ripple: left out); the fold's detecting
+# row (theta 6.1 < 6.2, past the fold) is told by its neg 1, and its lambda 0.9 would move the
+# median to 0.295: lambda_sin = 0.29 exactly, n = 5, A_sin_end = 0.019 (the 0.27 row's).
+R3="$T/run3"
+mkdir -p "$R3"
+sed -e 's/"p_hat": 0.1,/"p_hat": 0.05,/' -e 's/"stop": "[^"]*"/"stop": "the surface intersects itself"/' \
+    "$R/summary.json" > "$R3/summary.json"
+cat > "$R3/branch.csv" <<'EOF'
+branch,step,theta_deg,lambda,A,neg
+fundamental,0,0,0,0,0
+fundamental,1,1,0,0,0
+fundamental,2,2,0,0,0
+fundamental,3,3.1,0.2,0.0001,2
+b1,3,3.5,0.31,0.004,0
+b1,4,4,0.29,0.008,0
+b1,5,4.5,0.30,0.012,0
+b1,6,5,0.28,0.015,0
+b1,7,5.5,0.27,0.019,0
+b1,8,5.9,0,0,0
+b1,9,6.1,0.9,0.03,1
+b2,9,6.5,1.5,0.035,0
+b2,10,7,1.6,0.04,0
+b2,11,7.4,1.7,0.045,1
+b3,11,7.9,0.8,0.06,0
+EOF
+cat > "$R3/events.json" <<'EOF'
+[{"id": 1, "kind": "bifurcation", "branch_index": 0, "classification": "wrinkling",
+  "theta_deg": 3.05, "switch": {"found": true}},
+ {"id": 2, "kind": "fold", "branch_index": 1, "classification": "multi-wavelength",
+  "theta_deg": 6.2, "switch": {"found": true}},
+ {"id": 3, "kind": "fold", "branch_index": 2, "classification": "kink",
+  "theta_deg": 7.5, "switch": {"found": true}},
+ {"id": 4, "kind": "self-intersection", "classification": "self-intersection", "theta_deg": 7.9}]
+EOF
+# R4: wrinkling -> kink (a runaway), branch.csv without neg: the bifurcation at theta 5.25 cuts
+# b1 by theta, leaving 0.6 0.4 0.5 (median 0.5, A_sin_end 0.009; with the row at 5.4 it
+# would be 0.45 and 0.012).
+R4="$T/run4"
+mkdir -p "$R4"
+STOP4="the tube kinked (no stable state near the branch; the branch beyond is unstable)"
+sed -e 's/"p_hat": 0.1,/"p_hat": 0.15,/' -e "s/\"stop\": \"[^\"]*\"/\"stop\": \"$STOP4\"/" \
+    "$R/summary.json" > "$R4/summary.json"
+cat > "$R4/branch.csv" <<'EOF'
+branch,step,theta_deg,lambda,A
+fundamental,0,0,0,0
+fundamental,1,2,0,0
+fundamental,2,4.2,0,0
+b1,2,4.5,0.6,0.003
+b1,3,4.8,0.4,0.006
+b1,4,5.1,0.5,0.009
+b1,5,5.4,0.35,0.012
+EOF
+cat > "$R4/events.json" <<'EOF'
+[{"id": 1, "kind": "bifurcation", "branch_index": 0, "classification": "wrinkling",
+  "theta_deg": 4.1, "switch": {"found": true}},
+ {"id": 2, "kind": "bifurcation", "branch_index": 1, "classification": "kink",
+  "theta_deg": 5.25, "switch": {"found": false, "runaway": true}}]
+EOF
+# R5: the synthetic run stopped at a folded innermost line with no event classified kink.
+R5="$T/run5"
+cp -r "$R" "$R5"
+sed -i 's/"stop": "[^"]*"/"stop": "the innermost line folded (kink): the model is not physical beyond it"/' \
+    "$R5/summary.json"
+rm -f "$T/across/wavelength.png"
+if $PY "$ROOT/tools/collect.py" --quiet --out "$T/across" "$R" "$R2" "$R3" "$R4" "$R5" > "$T/out" 2>&1; then
     if $PY - "$T/across/sweep.csv" <<'EOF'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
-assert len(rows) == 2, len(rows)
+assert len(rows) == 5, len(rows)
 assert float(rows[1]["p_hat"]) == 0.2                      # the second run, as written
 assert abs(float(rows[1]["rel_K_medial_vs_tft"]) - 0.1) < 1e-12   # (0.11 - 0.1) / 0.1
 assert abs(float(rows[0]["rel_K_medial_vs_tft"]) - 0.2) < 1e-12, rows[0]["rel_K_medial_vs_tft"]
 assert rows[0]["stop"] == "protocol.max_steps reached, as asked"
 assert float(rows[0]["qiu_K_hat_w"]) > 0 and rows[0]["status"] == "completed"
+# the wrinkled branches: medians of the very doubles in branch.csv, so ==
+got = [(r["lambda_sin"], r["lambda_sin_n"], r["A_sin_end"]) for r in rows]
+want = [("0.5", "3", "0.006"), ("", "", ""), ("0.29", "5", "0.019"), ("0.5", "3", "0.009"),
+        ("0.5", "3", "0.006")]
+assert got == want, got
+assert float(rows[0]["lambda_sw"]) == 0.85 * 1.09, rows[0]["lambda_sw"]   # per R, times R
+got = [(r["states"], r["mws_before_kink"]) for r in rows]
+want = [("wrinkling", ""), ("", ""), ("wrinkling>multi-wavelength>kink>self-intersection", "1"),
+        ("wrinkling>kink", "0"), ("wrinkling", "0")]
+assert got == want, got
 EOF
-    then ok "collect.py: sweep.csv rows and relative differences"
+    then ok "collect.py: sweep.csv rows, relative differences, lambda_sin, states, mws_before_kink"
     else fail "collect.py: sweep.csv content"; fi
+    if is_png "$T/across/wavelength.png"; then ok "collect.py: wavelength.png is a PNG"
+    else fail "collect.py: wavelength.png missing or not a PNG"; fi
 else fail "collect.py: $(cat "$T/out")"; fi
+# A corrupt branch.csv (bad1: a short row) and a found switch without branch.csv: each named,
+# its run left out, the others collected, exit status 2.
+R6="$T/nobranch"
+cp -r "$R" "$R6"
+rm "$R6/branch.csv"
+mkdir -p "$T/across2"
+$PY "$ROOT/tools/collect.py" --quiet --out "$T/across2" "$R" "$T/bad1" "$R6" > "$T/out" 2>&1
+rc=$?
+if [ $rc -eq 2 ] && grep -q "bad1/branch.csv" "$T/out" && grep -q "nobranch/branch.csv: missing" "$T/out" \
+   && [ "$(wc -l < "$T/across2/sweep.csv")" -eq 2 ]; then
+    ok "collect.py: corrupt and missing branch.csv named, those runs left out, exit 2"
+else fail "collect.py with a bad branch.csv: exit $rc: $(cat "$T/out")"; fi
 
 # ---- sweep --slurm (dry) -------------------------------------------------------------------
 printf '[protocol]\nscene = pressurize\n' > "$T/c.ini"
