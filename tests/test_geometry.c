@@ -320,8 +320,57 @@ static void test_sections(void **st)
     synth_free(&S);
 }
 
+/* Wrinkles move the ring centroids: a ripple d sin(2 pi u / lambda) of the
+ * whole ring along the inward normal (the torus arc above, K = 0.1, h =
+ * 0.05, lambda = 0.3 = 6 rings) gives the centroid curve a curvature ripple
+ * d (2 pi / lambda)^2 = 438.6 d, times (1 + 2 cos(2 pi h / lambda)) / 3 =
+ * 2/3 after the 3-ring average: with d = 0.006, K Rin reaches 0.1 + 1.75 >
+ * 1, a "fold" that is not one. Averaged over 7 rings (more than a
+ * wavelength) the ripple keeps 1/7 of its amplitude (six consecutive
+ * samples of the sinusoid sum to zero): K_f <= 0.1 + 0.38 < 1, no fold,
+ * and kappa of those rings comes from K_f. */
+static void test_axis_fold_window(void **st)
+{
+    synth S;
+    synth_make(&S, 241, 48, 12);
+    const double K = 0.1, h = 0.05, lam = 0.3, d = 0.006;
+    shape sh = {K, 1, 1, 0, 0, 1};
+    synth_state(&S, &sh);
+    for (int i = 0; i < 241; i++) {
+        double u = i * h - 6, phi = K * u, rip = d * sin(2 * M_PI * u / lam);
+        for (int k = 0; k < 48; k++) { /* inward normal (0, -cos phi, -sin phi) */
+            double *x = S.x + 3 * (i * 48 + k);
+            x[1] -= rip * cos(phi);
+            x[2] -= rip * sin(phi);
+        }
+    }
+    tp_geom_opts go;
+    tp_geom_opts_default(&go);
+    tp_geom_axis_out o;
+    tp_geom_profile *p = tp_geom_profile_create(241);
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, p), TP_ERR_NUMERIC);
+    tp_error_clear();
+    long c0 = tp_counter_get("geom.fold_smoothed");
+    go.fold_window = 7;
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, p), TP_OK);
+    assert_true(tp_counter_get("geom.fold_smoothed") > c0);
+    double kf_max = 0;
+    for (int i = 10; i < 231; i++) {
+        assert_true(isfinite(p->kappa[i]) && p->kappa[i] > 0);
+        /* K_f <= K + 438.6 d / 7 (+ the 3-ring O((K h)^2) bias): kappa <= K_f / (1 - K_f) */
+        kf_max = fmax(kf_max, p->kappa[i] / (1 + p->kappa[i] * p->Rin[i]));
+    }
+    assert_true(kf_max < 1);
+    go.fold_window = 6;
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, p), TP_ERR_INPUT);
+    tp_error_clear();
+    tp_geom_profile_free(&p);
+    synth_free(&S);
+}
+
 /* A tube folded over itself (K R > 1 at the centre) is an error, not a
- * silent infinite curvature; a ring with too few vertices is bad input. */
+ * silent infinite curvature, also with the fold test's wider average; a
+ * ring with too few vertices is bad input. */
 static void test_axis_errors(void **st)
 {
     synth S;
@@ -330,6 +379,10 @@ static void test_axis_errors(void **st)
     synth_state(&S, &sh);
     tp_geom_axis_out o;
     assert_int_equal(tp_geom_axis(&S.m, S.x, NULL, &o, NULL), TP_ERR_NUMERIC);
+    tp_geom_opts go;
+    tp_geom_opts_default(&go);
+    go.fold_window = 9;
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, NULL), TP_ERR_NUMERIC);
     /* Move ten of ring 1's twelve vertices to ring 7. */
     for (int v = 12; v < 22; v++) S.m.ring[v] = 7;
     assert_int_equal(tp_geom_axis(&S.m, S.x, NULL, &o, NULL), TP_ERR_INPUT);
@@ -478,6 +531,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_central_stretched), cmocka_unit_test(test_lid_angle),
         cmocka_unit_test(test_axis_torus),        cmocka_unit_test(test_sections),
+        cmocka_unit_test(test_axis_fold_window),
         cmocka_unit_test(test_axis_errors),       cmocka_unit_test(test_wrinkle_single),
         cmocka_unit_test(test_wrinkle_two),       cmocka_unit_test(test_wrinkle_tube),
     };

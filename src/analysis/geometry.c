@@ -334,6 +334,7 @@ int tp_geom_kappa_from_lids(const tp_mesh *m, const double *x, double L, double 
 void tp_geom_opts_default(tp_geom_opts *o)
 {
     o->window = 3;
+    o->fold_window = 0;
     o->central_frac = 0.10;
     o->end_frac = 0.10;
 }
@@ -457,12 +458,53 @@ static int ring_section(const rings *r, const double *x, int k, const double c[3
 
 static int axis_check_opts(const tp_geom_opts *o)
 {
-    if (o->window < 1 || o->window % 2 == 0 || !(o->central_frac > 0 && o->central_frac <= 1) ||
+    if (o->window < 1 || o->window % 2 == 0 || (o->fold_window > o->window && o->fold_window % 2 == 0) || !(o->central_frac > 0 && o->central_frac <= 1) ||
         !(o->end_frac >= 0 && o->end_frac < 0.5)) {
         tp_error_set(TP_ERR_INPUT, "tp_geom_axis: window %d must be odd >= 1, central_frac %g in (0, 1], "
                      "end_frac %g in [0, 0.5)", o->window, o->central_frac, o->end_frac);
         return TP_ERR_INPUT;
     }
+    return TP_OK;
+}
+
+/* Centred moving average of n points over w (odd) of them, the window
+ * shrunk symmetrically at the ends. */
+static void smooth(const double *c, int n, int w, double *out)
+{
+    int hw = w / 2;
+    for (int i = 0; i < n; i++) {
+        int h = hw < i ? hw : i;
+        if (h > n - 1 - i) h = n - 1 - i;
+        for (int d = 0; d < 3; d++) {
+            double sum = 0;
+            for (int j = i - h; j <= i + h; j++) sum += c[3 * j + d];
+            out[3 * i + d] = sum / (2 * h + 1);
+        }
+    }
+}
+
+/* Arc length s and curvature K (the second difference over the arc length)
+ * of the polyline c. TP_ERR_NUMERIC for coincident points. */
+static int arc_and_curvature(const double *c, int n, double *s, double *K)
+{
+    s[0] = 0;
+    for (int i = 1; i < n; i++) {
+        double t[3] = {c[3 * i] - c[3 * i - 3], c[3 * i + 1] - c[3 * i - 2], c[3 * i + 2] - c[3 * i - 1]};
+        double si = norm3(t);
+        if (!(si > 0)) {
+            tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: medial axis points %d and %d coincide", i - 1, i);
+            return TP_ERR_NUMERIC;
+        }
+        s[i] = s[i - 1] + si;
+    }
+    for (int i = 1; i < n - 1; i++) {
+        const double *a = c + 3 * (i - 1), *b = c + 3 * i, *e = c + 3 * (i + 1);
+        double sa = s[i] - s[i - 1], sb = s[i + 1] - s[i], dt[3];
+        for (int d = 0; d < 3; d++) dt[d] = (e[d] - b[d]) / sb - (b[d] - a[d]) / sa;
+        K[i] = norm3(dt) / (0.5 * (sa + sb));
+    }
+    K[0] = K[1];
+    K[n - 1] = K[n - 2];
     return TP_OK;
 }
 
@@ -494,7 +536,8 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
         rings_free(&r);
         return TP_ERR_NOMEM;
     }
-    double *craw = tp_malloc((size_t)3 * n * sizeof *craw);
+    /* raw centroids, then (fold test) their wider average, its arc length and K */
+    double *craw = tp_malloc((size_t)8 * n * sizeof *craw);
     if (!craw) {
         rc = TP_ERR_NOMEM;
         goto done;
@@ -503,37 +546,14 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
     for (int k = 0; k < n; k++)
         if ((rc = ring_centroid(&r, x, k, craw + 3 * k))) goto done;
 
-    /* Centred moving average, window shrunk symmetrically at the ends. */
-    int hw = o->window / 2;
-    for (int i = 0; i < n; i++) {
-        int h = hw < i ? hw : i;
-        if (h > n - 1 - i) h = n - 1 - i;
-        for (int d = 0; d < 3; d++) {
-            double sum = 0;
-            for (int j = i - h; j <= i + h; j++) sum += craw[3 * j + d];
-            p->c[3 * i + d] = sum / (2 * h + 1);
-        }
+    smooth(craw, n, o->window, p->c);
+    if ((rc = arc_and_curvature(p->c, n, p->s, p->K))) goto done;
+    const int wide = o->fold_window > o->window;
+    if (wide) { /* the fold test's average (header), in scratch after craw */
+        double *cf = craw + 3 * n, *sf = cf + 3 * n, *Kf = sf + n;
+        smooth(craw, n, o->fold_window, cf);
+        if ((rc = arc_and_curvature(cf, n, sf, Kf))) goto done;
     }
-    p->s[0] = 0;
-    for (int i = 1; i < n; i++) {
-        double t[3] = {p->c[3 * i] - p->c[3 * i - 3], p->c[3 * i + 1] - p->c[3 * i - 2],
-                       p->c[3 * i + 2] - p->c[3 * i - 1]};
-        double si = norm3(t);
-        if (!(si > 0)) {
-            tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: medial axis points %d and %d coincide", i - 1, i);
-            rc = TP_ERR_NUMERIC;
-            goto done;
-        }
-        p->s[i] = p->s[i - 1] + si;
-    }
-    for (int i = 1; i < n - 1; i++) {
-        const double *a = p->c + 3 * (i - 1), *b = p->c + 3 * i, *c = p->c + 3 * (i + 1);
-        double sa = p->s[i] - p->s[i - 1], sb = p->s[i + 1] - p->s[i], dt[3];
-        for (int d = 0; d < 3; d++) dt[d] = (c[d] - b[d]) / sb - (b[d] - a[d]) / sa;
-        p->K[i] = norm3(dt) / (0.5 * (sa + sb));
-    }
-    p->K[0] = p->K[1];
-    p->K[n - 1] = p->K[n - 2];
 
     int c0, c1;
     central_range(n, o->central_frac, &c0, &c1);
@@ -556,10 +576,14 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
         }
         if ((rc = ring_section(&r, x, i, craw + 3 * i, b, p->Rx + i, p->Ry + i, p->Rin + i))) goto done;
         double kr = p->K[i] * p->Rin[i];
+        const double Kf = wide ? craw[7 * n + i] : p->K[i], krf = Kf * p->Rin[i];
         if (kr < 1) {
             p->kappa[i] = p->K[i] / (1 - kr);
+        } else if (krf < 1) {
+            p->kappa[i] = Kf / (1 - krf);
+            tp_count("geom.fold_smoothed", 1);
         } else if (i >= c0 && i <= c1) {
-            tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: central ring %d folded (K Rin = %g >= 1)", i, kr);
+            tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: central ring %d folded (K Rin = %g >= 1)", i, krf);
             rc = TP_ERR_NUMERIC;
             goto done;
         } else {

@@ -89,6 +89,8 @@ int tp_geom_kappa_from_lids(const tp_mesh *m, const double *x, double L, double 
 
 typedef struct tp_geom_opts {
     int window;          /* moving average over this many rings, odd >= 1 (3) */
+    int fold_window;     /* rings (odd) of the wider average behind the fold test, at
+                            least a wrinkle wavelength; <= window: the same average (0) */
     double central_frac; /* rings averaged for the summary (0.10) */
     double end_frac;     /* arc length excluded at each end for wrinkles (0.10) */
 } tp_geom_opts;
@@ -152,9 +154,19 @@ typedef struct tp_geom_axis_out {
  *    |i - (n-1)/2| <= central_frac (n-1)/2 (at least the middle ring or
  *    two), clipped to the interior nodes 1 .. n-2.
  * prof may be NULL; if not, prof->n must equal m->nring.
- * Errors: TP_ERR_INPUT for bad options (even window, fractions outside
- * (0, 1)) or rings; TP_ERR_NUMERIC for coincident consecutive centroids,
- * a non-finite value, or K Rin >= 1 inside the central region. */
+ *  - the fold test: with fold_window > window, K_f is K of the centroids
+ *    averaged over fold_window rings. Wrinkles move the ring centroids, and
+ *    since K_i is a norm of a second difference their ripple rectifies into
+ *    K; over a few rings per wavelength a large localized wrinkle reaches
+ *    K Rin >= 1 although nothing folds (bend_p026's multi-wavelength state).
+ *    Averaged over a wavelength the ripple cancels, a real kink (curvature
+ *    concentrated over about a tube radius) does not. A ring folds when
+ *    K_f Rin >= 1; where K Rin >= 1 but K_f Rin < 1, kappa_i is
+ *    K_f / (1 - K_f Rin) ("geom.fold_smoothed").
+ * Errors: TP_ERR_INPUT for bad options (even window or fold_window > window
+ * even, fractions outside (0, 1)) or rings; TP_ERR_NUMERIC for coincident
+ * consecutive centroids, a non-finite value, or a fold (above) inside the
+ * central region. */
 int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o,
                  tp_geom_axis_out *out, tp_geom_profile *prof);
 

@@ -104,6 +104,7 @@ typedef struct bend {
     int sinus;         /* the first instability was wrinkling: b1 is the sinusoidal branch */
     double ye;         /* Y_eff / Y of the theory basis (1 with analysis.p_hat_basis = E) */
     int profiles;      /* analysis.profiles: profiles/row_NNNN.csv per row */
+    int fold_w;        /* tp_geom_opts.fold_window: rings per Seide-Weingarten wavelength, odd */
     long rows0;        /* rows branch.csv held before this process (resume) */
 } bend;
 
@@ -127,6 +128,7 @@ static int set_reference(bend *b, const double *x)
 {
     tp_geom_opts go;
     tp_geom_opts_default(&go);
+    go.fold_window = b->fold_w;
     tp_geom_axis_out ax;
     int rc = tp_geom_axis(b->r->mesh, x, &go, &ax, b->prof);
     if (!rc) rc = hoop(b, x, b->kref);
@@ -149,6 +151,7 @@ static int observe(bend *b, const double *x, double dEdl, obs *o)
     o->M = 0.5 * dEdl / (r->R_p * r->R_p);
     tp_geom_opts go;
     tp_geom_opts_default(&go);
+    go.fold_window = b->fold_w;
     tp_geom_axis_out ax;
     rc = tp_geom_axis(r->mesh, x, &go, &ax, b->prof);
     if (rc == TP_ERR_NUMERIC) { o->folded = 1; tp_error_clear(); return TP_OK; }
@@ -772,6 +775,13 @@ int tp_scene_bend(tp_run *r)
     }
     const double p_th = b.p_hat / b.ye, alpha_th = alpha_R / sqrt(b.ye);
     if ((rc = tp_theory_onset_compute(p_th, alpha_th, &b.on)) != TP_OK) goto out;
+    {
+        /* The fold test averages the axis over one wrinkle wavelength (geometry.h):
+         * lambda_SW (the theory's, above) in rings of the pressurized length. */
+        const double spacing = r->L_p / (r->mesh->nring > 1 ? r->mesh->nring - 1 : 1);
+        const double w = b.on.lambda_sw * r->R_p / spacing;
+        b.fold_w = isfinite(w) && w < r->mesh->nring ? 2 * (int)ceil(0.5 * (w - 1)) + 1 : 0;
+    }
     b.co = (tp_cont_opts){ .ds0 = cs->ds0 * DEG * M_SQRT2, .ds_min = cs->ds_min * DEG * M_SQRT2,
                            .ds_max = cs->ds_max * DEG * M_SQRT2, .lam_min = -10 * DEG,
                            .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 15, .corr_target = 6,
