@@ -458,10 +458,11 @@ static int ring_section(const rings *r, const double *x, int k, const double c[3
 
 static int axis_check_opts(const tp_geom_opts *o)
 {
-    if (o->window < 1 || o->window % 2 == 0 || (o->fold_window > o->window && o->fold_window % 2 == 0) || !(o->central_frac > 0 && o->central_frac <= 1) ||
-        !(o->end_frac >= 0 && o->end_frac < 0.5)) {
-        tp_error_set(TP_ERR_INPUT, "tp_geom_axis: window %d must be odd >= 1, central_frac %g in (0, 1], "
-                     "end_frac %g in [0, 0.5)", o->window, o->central_frac, o->end_frac);
+    if (o->window < 1 || o->window % 2 == 0 || (o->fold_window > o->window && o->fold_window % 2 == 0) ||
+        !(o->central_frac > 0 && o->central_frac <= 1) || !(o->end_frac >= 0 && o->end_frac < 0.5)) {
+        tp_error_set(TP_ERR_INPUT, "tp_geom_axis: window %d must be odd >= 1, fold_window %d odd when above it, "
+                     "central_frac %g in (0, 1], end_frac %g in [0, 0.5)", o->window, o->fold_window,
+                     o->central_frac, o->end_frac);
         return TP_ERR_INPUT;
     }
     return TP_OK;

@@ -490,11 +490,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * and the switch rejects them all - seen at p_hat 0.026) in eight
          * equal steps of theta, each corrected by plain Newton (which
          * converges to the unstable equilibrium as readily as to a stable
-         * one). It must come out unstable. If it comes out stable, the known
-         * branch does not reach the relaxation angle (it folds before, as the
-         * sinusoidal branch does at p_hat 0.026) and Newton landed on another
-         * stable state: that is no reference, which is reported, and the
-         * switch then treats the event like a fold. At a fold there is no
+         * one). It must come out unstable. If it comes out stable, Newton
+         * left the known branch for another stable state (the branch folds
+         * before the relaxation angle, as the sinusoidal branch does at p_hat
+         * 0.026, or the step along the soft mode carried it off): that is no
+         * reference, which is reported, and the switch then treats the event
+         * like a fold. At a fold there is no
          * known state past it: any stable state counts, and the distance is
          * measured from the event's state. (Comparing with the stable state
          * instead rejected both candidates at p_hat 0.026, which relaxed to
@@ -513,8 +514,8 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
             Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
             cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
             if (fr.neg == 0) {
-                tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable (it does not reach that "
-                               "angle): the switch has no reference and takes any stable state, as at a fold",
+                tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable (Newton left it): the "
+                               "switch has no reference and takes any stable state, as at a fold",
                             id, (ev.lam + dl) / DEG);
                 cJSON_AddNumberToObject(e, "reference_energy_discarded", Eref);
                 Eref = INFINITY;
