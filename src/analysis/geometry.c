@@ -549,11 +549,14 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
 
     smooth(craw, n, o->window, p->c);
     if ((rc = arc_and_curvature(p->c, n, p->s, p->K))) goto done;
-    const int wide = o->fold_window > o->window;
-    if (wide) { /* the fold test's average (header), in scratch after craw */
-        double *cf = craw + 3 * n, *sf = cf + 3 * n, *Kf = sf + n;
+    /* The fold test's curvature (header): K itself, or that of the wider
+     * average, computed in the scratch after craw. */
+    const double *Kf = p->K;
+    if (o->fold_window > o->window) {
+        double *cf = craw + 3 * n, *sf = cf + 3 * n, *Kw = sf + n;
         smooth(craw, n, o->fold_window, cf);
-        if ((rc = arc_and_curvature(cf, n, sf, Kf))) goto done;
+        if ((rc = arc_and_curvature(cf, n, sf, Kw))) goto done;
+        Kf = Kw;
     }
 
     int c0, c1;
@@ -577,11 +580,11 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
         }
         if ((rc = ring_section(&r, x, i, craw + 3 * i, b, p->Rx + i, p->Ry + i, p->Rin + i))) goto done;
         double kr = p->K[i] * p->Rin[i];
-        const double Kf = wide ? craw[7 * n + i] : p->K[i], krf = Kf * p->Rin[i];
+        const double krf = Kf[i] * p->Rin[i];
         if (kr < 1) {
             p->kappa[i] = p->K[i] / (1 - kr);
         } else if (krf < 1) {
-            p->kappa[i] = Kf / (1 - krf);
+            p->kappa[i] = Kf[i] / (1 - krf);
             tp_count("geom.fold_smoothed", 1);
         } else if (i >= c0 && i <= c1) {
             tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: central ring %d folded (K Rin = %g >= 1)", i, krf);

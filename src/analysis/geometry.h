@@ -161,8 +161,8 @@ typedef struct tp_geom_axis_out {
  *    K Rin >= 1 although nothing folds (bend_p026's multi-wavelength state).
  *    Averaged over a wavelength the ripple cancels, a real kink (curvature
  *    concentrated over about a tube radius) does not. A ring folds when
- *    K_f Rin >= 1; where K Rin >= 1 but K_f Rin < 1, kappa_i is
- *    K_f / (1 - K_f Rin) ("geom.fold_smoothed").
+ *    both K Rin and K_f Rin are >= 1; where K Rin >= 1 but K_f Rin < 1,
+ *    kappa_i is K_f / (1 - K_f Rin) ("geom.fold_smoothed").
  * Errors: TP_ERR_INPUT for bad options (even window or fold_window > window
  * even, fractions outside (0, 1)) or rings; TP_ERR_NUMERIC for coincident
  * consecutive centroids, a non-finite value, or a fold (above) inside the
