@@ -43,8 +43,8 @@ falls with p, then a multi-wavelength state (MWS), then a kink):
   A_sin_end      the A (R0) of the last of them: the amplitude at which the sinusoidal
                  regime ends (the paper: about 0.02 for every pressure);
   lambda_sw      Seide-Weingarten's 2 pi sqrt(alpha) R in R0, like lambda_sin:
-                 results.theory.lambda_sw (per R) times results.R_pressurized (computed
-                 from alpha when the summary has no lambda_sw; empty without R_pressurized);
+                 results.theory.lambda_sw (per R) times the pressurized radius (computed
+                 from alpha when the summary has no lambda_sw; empty without a radius);
   states         the events' classifications in order, joined by ">" (an event without
                  one gives its kind), e.g. wrinkling>multi-wavelength>kink>self-intersection;
                  bend.c writes wrinkling, multi-wavelength, kink, collapse, secondary
@@ -169,15 +169,6 @@ def sinusoidal(br, ev, bpath):
     return out
 
 
-def lambda_sw_R0(s, a):
-    """Seide-Weingarten's wavelength in R0 (branch.csv's unit), or None."""
-    R = plot.num(plot.get(s, "results", "R_pressurized"))
-    lsw = plot.num(plot.get(s, "results", "theory", "lambda_sw"))
-    if lsw is None and a is not None and a > 0:
-        lsw = 2 * math.pi * math.sqrt(a)
-    return None if lsw is None or not R else lsw * R
-
-
 def load_branch(run):
     """branch.csv's columns, or None when the run has none; InputError when it is corrupt."""
     path = os.path.join(run, "branch.csv")
@@ -190,9 +181,9 @@ def load_branch(run):
     return br, path
 
 
-def row_of(run, s, ev, br=None, bpath="branch.csv"):
+def row_of(run, s, ev, o, br=None, bpath="branch.csv"):
+    """sweep.csv's row of one run; o is its plot.onset_row."""
     p, a, _, case = plot.run_params(s)
-    o = plot.onset_row(s, ev)
     th = theory_at(s, p, a)
     r = {"run": run, "case": case, "p_hat": p, "alpha": a,
          "K_hat_w_medial": o["K_w_medial"], "K_hat_w_lids": o["K_w_lids"], "M_hat_w": o["M_w"],
@@ -209,7 +200,7 @@ def row_of(run, s, ev, br=None, bpath="branch.csv"):
     r["rel_M_vs_tft"] = rel(r["M_hat_w"], th["tft_M_hat_w"])
     r["rel_M_vs_qiu"] = rel(r["M_hat_w"], th["qiu_M_hat_w"])
     r.update(sinusoidal(br, ev, bpath))
-    r["lambda_sw"] = lambda_sw_R0(s, a)
+    r["lambda_sw"] = plot.lambda_sw_R0(s, a)
     r.update(states_of(s, ev))
     r["events"] = len(ev)
     r["stop"] = s.get("stop", "")
@@ -310,7 +301,8 @@ def main(argv=None):
             s = plot.load_summary(run)
             ev = plot.load_events(os.path.join(run, "events.json"))
             br, bpath = load_branch(run)
-            got.append((run, s, ev, row_of(run, s, ev, br, bpath)))
+            o = plot.onset_row(s, ev)
+            got.append((run, s, o, row_of(run, s, ev, o, br, bpath)))
         except plot.InputError as e:
             print(f"collect.py: error: {e}", file=sys.stderr)
             status = 2
@@ -332,7 +324,7 @@ def main(argv=None):
         f.write(buf.getvalue())
     os.replace(path + ".tmp", path)
     written = [path]
-    notes = [plot.plot_onsets([plot.onset_row(s, ev) for _, s, ev, _ in got], out, written),
+    notes = [plot.plot_onsets([o for _, _, o, _ in got], out, written),
              plot_wavelengths([r for _, _, _, r in got], out, written)]
     if not args.quiet:
         for note in notes:

@@ -47,7 +47,7 @@ k = kappa_hat = K/(1 - K) innermost-line curvature, M = M/(E t R^2), a = alpha):
   R_y profiles: drawn over the rings the spectrum analyses (10% of the arc length cut at
   each end, tp_geom_wrinkle_range), minus their mean; spectra only at wavelengths up to that
   length (longer ones are the zero padding's interpolation). lambda_sw (results.theory, per
-  R) is drawn times results.R_pressurized, in R0 like lambda and s.
+  R) is drawn times the pressurized radius, in R0 like lambda and s (not drawn without one).
   Curvature maps: K_G R^2 with R = results.R_pressurized (R0 if absent), the colour scale
   symmetric about 0 and clipped at the 99th percentile of |K_G| R^2 over the compressed
   side away from the lids (the same 10% end cut: the lid junction's rings fold sharply).
@@ -275,6 +275,23 @@ def num(v):
         and math.isfinite(v) else None
 
 
+def radius_R0(s):
+    """The pressurized radius in R0, from whichever block of the summary has it, or None."""
+    return num(get(s, "results", "R_pressurized")) or num(get(s, "pressure_ramp", "R")) \
+        or num(get(s, "results", "R"))
+
+
+def lambda_sw_R0(s, a=None):
+    """Seide-Weingarten's wavelength 2 pi sqrt(alpha) R in R0 (branch.csv's unit), or None.
+    results.theory.lambda_sw is per R; without it, alpha a gives it. Without a radius there is
+    no value: R0 in its place would be off by the pressurized strain."""
+    lsw = num(get(s, "results", "theory", "lambda_sw"))
+    if lsw is None and a is not None and a > 0:
+        lsw = 2 * math.pi * math.sqrt(a)
+    R = radius_R0(s)
+    return None if lsw is None or not R else lsw * R
+
+
 def run_params(s):
     """p_hat, alpha, nu and the case name from a summary (older layouts tolerated)."""
     p = num(get(s, "results", "p_hat"))
@@ -283,8 +300,7 @@ def run_params(s):
     a = num(get(s, "results", "theory", "alpha"))
     if a is None:                         # alpha ~ t/R: rescale R0's value to the pressurized R
         a0 = num(get(s, "units", "internal", "alpha"))
-        R = num(get(s, "results", "R_pressurized")) or num(get(s, "pressure_ramp", "R")) \
-            or num(get(s, "results", "R"))
+        R = radius_R0(s)
         a = None if a0 is None else (a0 / R if R else a0)
     nu = num(get(s, "units", "internal", "nu"))
     return p, a, (1.0 / 3.0 if nu is None else nu), str(s.get("case", "run"))
@@ -421,9 +437,8 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
         lam = br["lambda"][idx]
         m = lam > 0
         axs[1].plot(br[kcol][idx][m], lam[m], ".-", ms=3, color=colour(i), label=lab)
-    lsw = num(get(s, "results", "theory", "lambda_sw"))    # per R; lambda is in R0
+    lsw = lambda_sw_R0(s)
     if lsw is not None:
-        lsw *= num(get(s, "results", "R_pressurized")) or 1.0
         axs[1].axhline(lsw, color="k", ls=":", label=r"Seide-Weingarten $2\pi\sqrt{\alpha}R$")
     if has_tw:
         ax = axs[2]
@@ -717,7 +732,6 @@ def plot_ry(run, br, ev, s, case, written, rows=None):
         return "ry.png: none of the chosen rows has a profiles/row_NNNN.csv (folded states have none)"
     labels = br.get("branch") or ["fundamental"] * n
     kcol = "K_hat_medial" if "K_hat_medial" in br else ("K_hat_lids" if "K_hat_lids" in br else None)
-    R = num(get(s, "results", "R_pressurized"))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
     curves = []
     for i in rows:
@@ -731,8 +745,7 @@ def plot_ry(run, br, ev, s, case, written, rows=None):
         y = ry[m] - float(np.mean(ry[m]))
         curves.append((i, sv[m], y))
     step = 1.3 * max(float(np.ptp(y)) for _, _, y in curves) or 1e-6
-    lsw = num(get(s, "results", "theory", "lambda_sw"))
-    lsw_R0 = None if lsw is None else lsw * (R if R else 1.0)   # lambda_sw is per R
+    lsw_R0 = lambda_sw_R0(s)
     nspec, lmax = 0, 0.0
     for k, (i, sv, y) in enumerate(curves):
         desc = (f"row {i}: {labels[i]} step {fmt(num(br['step'][i]) if 'step' in br else None, '.0f')}, "
@@ -762,8 +775,7 @@ def plot_ry(run, br, ev, s, case, written, rows=None):
         ax2.set_yscale("log")
         if lsw_R0 is not None:
             ax2.axvline(lsw_R0, color="k", ls=":", lw=1.2,
-                        label=r"Seide-Weingarten $\lambda_{sw} = 2\pi\sqrt{\alpha}R$"
-                        + ("" if R else r" ($R$ unknown: per $R$)"))
+                        label=r"Seide-Weingarten $\lambda_{sw} = 2\pi\sqrt{\alpha}R$")
         ax2.plot([], [], "--", color="0.4", lw=0.6, label=r"branch.csv $\lambda$ of the row")
         ax2.set_xlabel(r"wavelength $1/f$ ($R_0$; up to the analysed length " + fmt(lmax, ".3g") + ")")
         ax2.set_ylabel(r"power of $R_y$ (Hann window; amplitude $a$ on a bin: $a^2/4$)")
