@@ -27,10 +27,18 @@ typedef struct dense {
     void *p;
     double Q[64 * 64], w[64];   /* eigen-decomposition of the last H */
     double sigma;               /* eigs leaves H - sigma I factored, as shift-invert does */
+    double poison_lam;          /* nonzero: the gradient is NaN within 1e-6 relative of it */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
-static int d_grad(void *ctx, const double *x, double l, double *g) { dense *d = ctx; d->g(x, l, g, d->p); return 0; }
+static int d_grad(void *ctx, const double *x, double l, double *g)
+{
+    dense *d = ctx;
+    d->g(x, l, g, d->p);
+    if (d->poison_lam != 0 && fabs(l - d->poison_lam) < 1e-6 * fabs(d->poison_lam))
+        for (int i = 0; i < d->n; i++) g[i] = NAN;
+    return 0;
+}
 static int d_gl(void *ctx, const double *x, double l, double *g) { dense *d = ctx; d->gl(x, l, g, d->p); return 0; }
 static double d_El(void *ctx, const double *x, double l) { dense *d = ctx; return d->El(x, l, d->p); }
 static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_info *fi)
@@ -433,6 +441,47 @@ static void test_bifurcation_on_a_step(void **s)
     tp_cont_free(&c);
 }
 
+/* The location's bracket ends are the two accepted points. Correcting to the
+ * far end again is not needed, and it can fail where the step's own
+ * corrector succeeded (a fresh Newton corrector against the step's chord
+ * one, on an indefinite Hessian): it did at p_hat 0.126, leaving the bracket
+ * without an end and the event unlocated. Here any gradient evaluated at the
+ * accepted point's lambda, after the step, is NaN: the location must not need
+ * one, and must still narrow the bracket to the event tolerance. */
+static void test_locate_bracket_end_is_the_step(void **s)
+{
+    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
+    double x0[40] = { 0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev = 0, found = 0;
+    tp_event e;
+    memset(&e, 0, sizeof e);
+    for (int k = 0; k < 100 && !found; k++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        if (ev == TP_EVENT_BIFURCATION) {
+            d.poison_lam = tp_cont_lambda(c);
+            assert_true(fabs(d.poison_lam - Pcr) > 1e-3 * Pcr);   /* the step passed P_cr */
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
+            found = 1;
+        }
+    }
+    assert_true(found);
+    assert_true(e.located);
+    assert_rel(e.lam, Pcr, 1e-8);
+    assert_true(e.lam_bracket[0] <= e.lam_bracket[1]);
+    assert_true(fabs(e.lam_bracket[1] - e.lam_bracket[0]) <= 2e-9 * Pcr);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
 /* dE/dlambda at fixed x along a branch equals the total derivative of the
  * equilibrium energy E*(lambda) (envelope theorem): checked on the stable
  * side of the fold system, u = sqrt(l - 1), where dE* / dl = -u. */
@@ -465,6 +514,7 @@ int main(void)
         cmocka_unit_test(test_start_on_the_fold),
         cmocka_unit_test(test_elastica_pitchfork),
         cmocka_unit_test(test_bifurcation_on_a_step),
+        cmocka_unit_test(test_locate_bracket_end_is_the_step),
         cmocka_unit_test(test_envelope),
     };
     return cmocka_run_group_tests(t, NULL, NULL);

@@ -2,8 +2,9 @@
  * the current accepted point (cont.h).
  *
  * The arclength s in [0, ds_taken] from the previous point parametrises the
- * segment; every evaluation corrects the predictor from the previous point
- * at s. Test functions:
+ * segment; its ends are the two accepted points, and every evaluation
+ * inside corrects the predictor from the previous point at s. Test
+ * functions:
  *  - bifurcation: the k-th smallest eigenvalue of H, k = min(neg_before,
  *    neg_after) + 1, the one that crossed zero; when the problem has no
  *    eigen-solver, the inertia alone (a sign), i.e. bisection;
@@ -40,6 +41,13 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
     if (s <= 0) {
         memcpy(x, c->x_prev, sizeof(double) * c->n);
         lam = c->lam_prev;
+    } else if (s >= c->ds_taken) {
+        /* The bracket's far end is the accepted point itself: correcting to
+         * it again costs a Newton solve and can fail where the step's own
+         * corrector succeeded (after a retry with a cut step, or at a
+         * loosely accepted point), which left the bracket without an end. */
+        memcpy(x, c->x, sizeof(double) * c->n);
+        lam = c->lam;
     } else {
         rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, 1, x, &lam, &iters, &res, &ok);
         if (rc) return rc;
@@ -57,10 +65,10 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
             return TP_OK;
         }
     }
+    out->lam = lam;
     tp_count("cont.locate_iter", 1);
     tp_factor_info fi;
     if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
-    out->lam = lam;
     out->neg = fi.neg;
     if (kind == TP_EVENT_FOLD) {
         double tl, *tx = c->txn;
