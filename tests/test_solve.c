@@ -102,6 +102,47 @@ static void test_pressurized_strains(void **s)
     tp_mesh_free(&m);
 }
 
+/* Expansion of shifted steps (tp_solve_opts.expand, newton.c): a relaxation
+ * that starts far from its minimum on negative curvature, the straight tube
+ * with the hands' targets tilted to 22 degrees at once, crawls through
+ * shifted steps (here 331 of 336 iterations, 1011 factorizations). With
+ * expansion it must reach the same equilibrium (force below ftol, the same
+ * energy to 1e-10 relative: one basin) with doubled steps accepted and fewer
+ * factorizations, the point of it (430 when written). At 25 degrees the two
+ * end in different minima and at 40 the uncapped doublings crumpled the
+ * mesh: starts that far are not what relaxations see, and not tested. */
+static void test_newton_expand(void **s)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 3, .edge = 0.25 };
+    tp_mesh *m = tp_mesh_create(&mo);
+    assert_non_null(m);
+    tp_model *M = make_model(m, 0.02, 0.02);
+    tp_model_params_of(M)->theta = 22 * M_PI / 180;
+    const int n = 3 * m->nv;
+    tp_hess *H = tp_hess_create(m, top_vertex(m), 4);
+    double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
+    memcpy(x0, m->x0, sizeof(double) * n);
+    memcpy(x1, m->x0, sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats s0, s1;
+    assert_int_equal(tp_newton(M, H, x0, &o, &s0), TP_OK);
+    o.expand = 1;
+    assert_int_equal(tp_newton(M, H, x1, &o, &s1), TP_OK);
+    fprintf(stderr, "plain: %d iterations, %d shifted, %d factorizations, E %.15g; expanded: %d, %d, %d (%d doublings), E %.15g\n",
+            s0.iter, s0.nshift, s0.nfactor, s0.energy, s1.iter, s1.nshift, s1.nfactor, s1.nexpand, s1.energy);
+    assert_int_equal(s0.reason, TP_CONVERGED);
+    assert_int_equal(s1.reason, TP_CONVERGED);
+    assert_true(s0.nshift > 0);
+    assert_int_equal(s0.nexpand, 0);
+    assert_true(s1.nexpand > 0);
+    assert_true(s1.nfactor < s0.nfactor);
+    assert_close(s1.energy, s0.energy, 1e-10 * fabs(s0.energy));
+    free(x0); free(x1);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
 /* The pressure scene end to end: the energy recomputed by
  * tools/energy_from_files.py from reference.vtu, state_final.vtu and
  * summary.json equals the run's own final E_total (both sum the same terms
@@ -184,6 +225,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_newton_cg_same),
         cmocka_unit_test(test_pressurized_strains),
+        cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_arclength),
     };

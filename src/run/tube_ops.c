@@ -160,6 +160,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     o.ftol = r->cs.ftol;
     o.xtol = r->cs.xtol;
     o.maxiter = 10 * r->cs.maxiter;
+    o.expand = 1;
     /* A minimiser can still converge to a saddle (approaching it along its
      * stable manifold). Then step off along the lowest eigenvector, to the
      * side of lower energy, and minimise again (at most 4 times). */
@@ -170,8 +171,8 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         t0 = tp_wtime();
         rc = tp_newton(r->model, r->H, x, &o, &st);
         tp_time_add("relax.newton", tp_wtime() - t0);
-        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted), rms force %.3e (%s)\n", st.iter, st.nshift,
-               st.frms, tp_reason_name(st.reason));
+        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e (%s)\n",
+               st.iter, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
         if (rc || st.reason != TP_CONVERGED || round == 4) break;
         tp_factor_info fi;
         tp_cont_ops ops = tp_tube_ops(t);

@@ -22,6 +22,21 @@
  * quadratic. With TP_INDEF_STOP the solver stops with TP_NOT_POSDEF and the
  * caller decides (e.g. the continuation, which then locates an instability).
  *
+ * Expansion (opts.expand): on negative curvature the shift that makes
+ * H + mu I definite exceeds |lambda_min|, and the step, g / (mu - |lambda|)
+ * along the lowest mode, is a short Levenberg step however far the energy
+ * keeps falling; on a soft, non-quadratic valley even the unshifted step is
+ * short. A relaxation through a snap then crawls: at bend_p026's kink, 500
+ * iterations of steps 1e-5 to 1e-4 R0, first with mu stuck between two
+ * rungs of its tenfold ladder, then unshifted along the wrinkles' soft
+ * rearrangement. So a step that passes Armijo at a = 1 is tried at a = 2, 4,
+ * ... 64, each trial one gradient evaluation (a factorization costs about a
+ * hundred), keeping the last one that still lowers the energy and passes
+ * Armijo, while no vertex moves more than a quarter of the mean edge. Near a
+ * minimum the model is quadratic, E(2 dx) is about E(0) > E(dx), and the
+ * first trial is rejected: quadratic convergence is kept at the price of one
+ * gradient per iteration.
+ *
  * Failure modes, all reported through st->reason: TP_MAXITER,
  * TP_LINESEARCH_FAILED (no acceptable step after 40 halvings),
  * TP_DIVERGED (non-finite energy or force at the current iterate),
@@ -68,7 +83,12 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     const int n = 3 * m->nv, fv = tp_hess_fixed_vertex(H);
     double *g = tp_malloc(sizeof(double) * n), *dx = tp_malloc(sizeof(double) * n);
     double *xt = tp_malloc(sizeof(double) * n), *gt = tp_malloc(sizeof(double) * n);
-    if (!g || !dx || !xt || !gt) { free(g); free(dx); free(xt); free(gt); return TP_ERR_NOMEM; }
+    double *xe = o->expand ? tp_malloc(sizeof(double) * n) : NULL;
+    double *ge = o->expand ? tp_malloc(sizeof(double) * n) : NULL;
+    if (!g || !dx || !xt || !gt || (o->expand && (!xe || !ge))) {
+        free(g); free(dx); free(xt); free(gt); free(xe); free(ge);
+        return TP_ERR_NOMEM;
+    }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime();
     int rc = TP_OK;
@@ -126,7 +146,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         }
         /* Line search. */
         double tl = tp_wtime(), a = 1.0, Et = E, ft = frms;
-        int ok = 0;
+        int ok = 0, armijo = 0;
         const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
         for (int ls = 0; ls < 40; ls++) {
             for (int i = 0; i < n; i++) xt[i] = x[i] + a * dx[i];
@@ -134,11 +154,36 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             st->ngrad++;
             ft = tp_rms_per_vertex(gt, m->nv);
             if (isfinite(Et) && isfinite(ft)) {
-                if (Et <= E + 1e-4 * a * slope) { ok = 1; break; }
+                if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
                 if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
             }
             a *= 0.5;
             st->nls++;
+        }
+        if (ok && armijo && o->expand && a == 1.0) {
+            /* Local moves only: no vertex moves more than a quarter edge in a
+             * doubled step, so the triangulation stays valid (without the
+             * cap, from the straight tube with the hands at 40 degrees,
+             * doublings went into crumpled states Newton never left). */
+            double dmax = 0;
+            for (int v = 0; v < m->nv; v++) {
+                const double *d = dx + 3 * v;
+                double q = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                if (q > dmax) dmax = q;
+            }
+            dmax = sqrt(dmax);
+            for (double ae = 2.0; ae <= 64.0 && ae * dmax <= 0.25 * m->edge_mean; ae *= 2) {
+                for (int i = 0; i < n; i++) xe[i] = x[i] + ae * dx[i];
+                double Ee = tp_model_gradient(M, xe, ge, NULL);
+                st->ngrad++;
+                double fe = tp_rms_per_vertex(ge, m->nv);
+                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et && Ee <= E + 1e-4 * ae * slope)) break;
+                double *sw = xt; xt = xe; xe = sw;
+                sw = gt; gt = ge; ge = sw;
+                a = ae; Et = Ee; ft = fe;
+                st->nexpand++;
+                tp_count("newton.expanded", 1);
+            }
         }
         tp_time_add("newton.linesearch", tp_wtime() - tl);
         if (!ok) { st->reason = TP_LINESEARCH_FAILED; break; }
@@ -161,9 +206,9 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             st->reason = TP_CONVERGED;
             break;
         }
-        if (!o->quiet) tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g\n", it + 1, E, ft, a * xrms, a, mu);
+        tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g  ls %d\n", it + 1, E, ft, a * xrms, a, mu, st->nls);
     }
     tp_time_add("newton", tp_wtime() - t0);
-    free(g); free(dx); free(xt); free(gt);
+    free(g); free(dx); free(xt); free(gt); free(xe); free(ge);
     return rc;
 }

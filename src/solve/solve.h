@@ -18,7 +18,9 @@ typedef struct tp_solve_opts {
     int maxiter;
     int indefinite;      /* TP_INDEF_SHIFT: shifted Newton; TP_INDEF_STOP: report and stop */
     double shift0;       /* floor shift of every factorization, H + shift0 I (run.h: TP_SHIFT_FLOOR) */
-    int quiet;
+    int quiet;           /* no level-1 note when shifting starts (the per-iteration lines are level 2) */
+    int expand;          /* steps that pass Armijo at a = 1 are tried at a = 2, 4, ..., 64 while
+                            the energy keeps falling (newton.c; relaxations through a snap) */
 } tp_solve_opts;
 
 typedef struct tp_solve_stats {
@@ -28,6 +30,7 @@ typedef struct tp_solve_stats {
     int nfactor, nshift; /* factorizations; iterations that needed a shift */
     double shift_max;    /* largest shift used (0 if none) */
     int nls;             /* line-search backtracks */
+    int nexpand;         /* step doublings accepted (opts.expand) */
     long ngrad;          /* gradient evaluations */
 } tp_solve_stats;
 
