@@ -42,10 +42,11 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
         memcpy(x, c->x_prev, sizeof(double) * c->n);
         lam = c->lam_prev;
     } else if (s >= c->ds_taken) {
-        /* The bracket's far end is the accepted point itself: correcting to
-         * it again costs a Newton solve and can fail where the step's own
-         * corrector succeeded (after a retry with a cut step, or at a
-         * loosely accepted point), which left the bracket without an end. */
+        /* The bracket's far end is the accepted point itself. Correcting to
+         * it again costs a Newton solve, and it can fail where the step's
+         * own corrector, which starts from the stale (chord) factorization,
+         * succeeded: on an indefinite Hessian the two part ways, and the
+         * bracket was left without an end (docs/DECISIONS.md). */
         memcpy(x, c->x, sizeof(double) * c->n);
         lam = c->lam;
     } else {
