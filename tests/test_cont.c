@@ -309,6 +309,38 @@ static void e_H(const double *x, double P, double *H, void *p)
     }
 }
 
+/* The discrete problem's critical load, in closed form. */
+static double e_Pcr(const elastica *el)
+{
+    return 4 * el->EI / (el->h * el->h) * pow(sin(M_PI / (4 * el->N + 2)), 2);
+}
+
+/* Continues the elastica from P = 0.5 until a step crosses a bifurcation and
+ * locates it into *e (found in *found). With poison, every gradient at that
+ * step's lambda is NaN from then on (d->poison_lam). Returns the continuation,
+ * for the caller to free. */
+static tp_cont *locate_first_bifurcation(const tp_cont_ops *ops, const tp_cont_opts *o, dense *d, int poison,
+                                         tp_event *e, int *found)
+{
+    double x0[64] = { 0 };
+    tp_cont *c = tp_cont_create(ops, o, x0, 0.5);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev = 0;
+    *found = 0;
+    memset(e, 0, sizeof *e);
+    for (int k = 0; k < 100 && !*found; k++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        if (ev == TP_EVENT_BIFURCATION) {
+            if (poison) d->poison_lam = tp_cont_lambda(c);
+            assert_int_equal(tp_cont_locate(c, ev, e), TP_OK);
+            *found = 1;
+        }
+    }
+    return c;
+}
+
 static void test_elastica_pitchfork(void **s)
 {
     elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 }; /* Lc = 1 */
@@ -316,23 +348,11 @@ static void test_elastica_pitchfork(void **s)
     tp_cont_ops ops = dense_ops(&d);
     tp_cont_opts o = base_opts();
     o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
-    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
+    const double Pcr = e_Pcr(&el);
     const double Pcont = M_PI * M_PI * el.EI / 4; /* pi^2 EI / L^2 with L = 2 Lc = 2 */
-    double x0[40] = { 0 };
-    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
-    assert_non_null(c);
-    tp_cont_point pt;
-    tp_reason why;
-    int ev = 0, found = 0;
+    int found;
     tp_event e;
-    memset(&e, 0, sizeof e);
-    for (int k = 0; k < 100 && !found; k++) {
-        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
-        if (ev == TP_EVENT_BIFURCATION) {
-            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
-            found = 1;
-        }
-    }
+    tp_cont *c = locate_first_bifurcation(&ops, &o, &d, 0, &e, &found);
     assert_true(found);
     /* Location: the closed form of the discrete problem to the event tolerance
      * (1e-9 relative on lambda; allow 1e-8); the continuum value within the
@@ -371,6 +391,9 @@ static void test_elastica_pitchfork(void **s)
     /* Continue on the buckled branch: it is stable and obeys the same law. */
     tp_cont *c2 = tp_cont_create(&ops, &o, xs, e.lam + dP);
     assert_non_null(c2);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev;
     for (int k = 0; k < 5; k++) {
         assert_int_equal(tp_cont_step(c2, &pt, &ev, &why), TP_OK);
         assert_int_equal(pt.neg, 0);
@@ -395,7 +418,7 @@ static void test_bifurcation_on_a_step(void **s)
     dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
     tp_cont_ops ops = dense_ops(&d);
     tp_cont_opts o = base_opts();
-    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
+    const double Pcr = e_Pcr(&el);
     o.ds0 = o.ds_max = 0.2;
     double x0[40] = { 0 };
     /* Measure the lambda advance of one step first (the arc-length metric
@@ -455,25 +478,12 @@ static void test_locate_bracket_end_is_the_step(void **s)
     tp_cont_ops ops = dense_ops(&d);
     tp_cont_opts o = base_opts();
     o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
-    const double Pcr = 4 * el.EI / (el.h * el.h) * pow(sin(M_PI / (4 * el.N + 2)), 2);
-    double x0[40] = { 0 };
-    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
-    assert_non_null(c);
-    tp_cont_point pt;
-    tp_reason why;
-    int ev = 0, found = 0;
+    const double Pcr = e_Pcr(&el);
+    int found;
     tp_event e;
-    memset(&e, 0, sizeof e);
-    for (int k = 0; k < 100 && !found; k++) {
-        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
-        if (ev == TP_EVENT_BIFURCATION) {
-            d.poison_lam = tp_cont_lambda(c);
-            assert_true(fabs(d.poison_lam - Pcr) > 1e-3 * Pcr);   /* the step passed P_cr */
-            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
-            found = 1;
-        }
-    }
+    tp_cont *c = locate_first_bifurcation(&ops, &o, &d, 1, &e, &found);
     assert_true(found);
+    assert_true(fabs(d.poison_lam - Pcr) > 1e-3 * Pcr);   /* the step passed P_cr */
     assert_true(e.located);
     assert_rel(e.lam, Pcr, 1e-8);
     assert_true(e.lam_bracket[0] <= e.lam_bracket[1]);
