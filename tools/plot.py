@@ -48,7 +48,7 @@ k = kappa_hat = K/(1 - K) innermost-line curvature, M = M/(E t R^2), a = alpha):
   each end, tp_geom_wrinkle_range), minus their mean; spectra only at wavelengths up to that
   length (longer ones are the zero padding's interpolation). lambda_sw (results.theory, per
   R) is drawn times the pressurized radius, in R0 like lambda and s (not drawn without one).
-  Curvature maps: K_G R^2 with R = results.R_pressurized (R0 if absent), the colour scale
+  Curvature maps: K_G R^2 with R the pressurized radius (R0, labelled, if absent), the colour scale
   symmetric about 0 and clipped at the 99th percentile of |K_G| R^2 over the compressed
   side away from the lids (the same 10% end cut: the lid junction's rings fold sharply).
   Mode maps: the radial component of the mode at each body vertex, mode . e_r with e_r the
@@ -830,7 +830,7 @@ def plot_curvature(run, vtu, br, ev, s, case, written):
         return (f"curvature_{name}.png: {os.path.relpath(vtu, run)} has no point array "
                 "gaussian_curvature")
     body, z, psi = unroll(d, vtu)
-    R = num(get(s, "results", "R_pressurized"))
+    R = radius_R0(s)
     KR2 = Kg[body] * (R * R if R else 1.0)
     # The compressed side, with a margin so that the triangulation reaches +-90 deg.
     m = np.abs(psi) <= 100

@@ -496,9 +496,10 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * 0.026, or the step along the soft mode carried it off): that is no
          * reference, which is reported, and the switch then treats the event
          * like a fold. At a fold there is no known state past it: any stable
-         * state counts, and the distance is measured from the event's state. (Comparing with the stable state
-         * instead rejected both candidates at p_hat 0.026, which relaxed to
-         * a state 3e-8 above it, and left the run on the unstable branch.) */
+         * state counts, and the distance is measured from the event's state.
+         * (Comparing with the stable state instead rejected both candidates
+         * at p_hat 0.026, which relaxed to a state 3e-8 above it, and left
+         * the run on the unstable branch.) */
         memcpy(xref, kind == TP_EVENT_FOLD ? ev.x : tp_cont_x(c), sizeof(double) * n);
         double Eref = INFINITY;
         if (kind != TP_EVENT_FOLD) {
