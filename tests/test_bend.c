@@ -3,7 +3,8 @@
  *  - the torque M = (1/2) dE/dtheta of each row against the derivative of
  *    the equilibrium energy along the branch (envelope theorem);
  *  - a pressurized tube's wrinkling bifurcation found, located, classified
- *    and switched, with kappa_w compared with Qiu's cubic and TFT.
+ *    and switched, with kappa_w compared with Qiu's cubic and TFT, and
+ *    switched to the same state when the known-branch reference is skipped.
  * These runs take tens of seconds; under the sanitizer build (TP_ASAN set)
  * only the first, shortest one runs.
  */
@@ -98,6 +99,34 @@ static void test_wrinkling(void **s)
     assert_int_equal(tp_theory_K_from_kappa(kq, &Kq), TP_OK);
     assert_true(K_w > tp_theory_tft_K_w(p_hat));
     assert_true(K_w < 1.5 * Kq);
+    assert_string_equal(cJSON_GetObjectItem(e, "reference")->valuestring, "followed");
+    assert_true(cJSON_GetObjectItem(e, "reference_negative_eigenvalues")->valueint > 0);
+
+    /* The same run with the known-branch reference skipped (as where many
+     * modes cross at once): the relaxation does not depend on the
+     * reference, only the acceptance does, so the switch must take the same
+     * wrinkled state - the same torque to round-off of the Newton polish
+     * (ftol 1e-9 on forces of order 1e-3: far below 1e-7) - and say why it
+     * had no reference, in the event and in the summary's warnings. */
+    c.switch_ref_max_neg = 0;
+    run_case(&c, "build/test-runs/wrinkling_noref");
+    cJSON *ev2 = read_json("build/test-runs/wrinkling_noref/events.json");
+    cJSON *sum2 = read_json("build/test-runs/wrinkling_noref/summary.json");
+    cJSON *e2 = cJSON_GetArrayItem(ev2, 0);
+    assert_non_null(e2);
+    assert_string_equal(cJSON_GetObjectItem(e2, "reference")->valuestring, "skipped");
+    assert_null(cJSON_GetObjectItem(e2, "reference_negative_eigenvalues"));
+    assert_string_equal(cJSON_GetObjectItem(e2, "classification")->valuestring, "wrinkling");
+    cJSON *sw2 = cJSON_GetObjectItem(e2, "switch");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw2, "found")));
+    assert_rel(cJSON_GetObjectItem(sw2, "M_hat")->valuedouble, cJSON_GetObjectItem(sw, "M_hat")->valuedouble, 1e-7);
+    int warned = 0;
+    cJSON *w;
+    cJSON_ArrayForEach(w, cJSON_GetObjectItem(sum2, "warnings"))
+        warned |= strstr(w->valuestring, "switch_reference_max_neg = 0") != NULL;
+    assert_true(warned);
+    cJSON_Delete(ev2);
+    cJSON_Delete(sum2);
     cJSON_Delete(ev);
     cJSON_Delete(sum);
 }

@@ -71,6 +71,7 @@ typedef struct tp_case {
     int switch_on;           /* branch switching at instabilities */
     double switch_amp;       /* RMS perturbation, in mean edges */
     double switch_dtheta_deg;/* relaxation angle past the event */
+    int switch_ref_max_neg;  /* known-branch reference only up to this many negative modes */
     long relax_maxiter;      /* CG iterations per relaxation */
     int curvature_on;        /* hoop curvature and theta_w in every bending row */
     int p_hat_basis;         /* TP_PBASIS_*: the modulus the theory comparisons use */

@@ -133,6 +133,8 @@ static const tp_option table[] = {
      .help = "RMS perturbation along the critical mode, in mean edge lengths"},
     {"analysis", "switch_dtheta_deg", TP_OPT_DOUBLE, "0.5", "deg", GT(0), LE(10), F(switch_dtheta_deg),
      .help = "lid angle past the event at which the perturbed state is relaxed"},
+    {"analysis", "switch_reference_max_neg", TP_OPT_INT, "8", "1", GE(0), LE(1e6), F(switch_ref_max_neg),
+     .help = "switching: follow the known branch as the reference only while it has at most this many negative eigenvalues"},
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
