@@ -252,6 +252,8 @@ static void test_axis_torus(void **st)
     assert_close(o.Rx, 1, 1e-12);
     assert_close(o.Ry, 1, 1e-12);
     for (int i = 1; i < 240; i++) assert_rel(p->K[i], K, 1e-9);
+    /* K_fit: equal turning K h per chord 2 rho sin(K h / 2). */
+    assert_rel(o.K_fit, K * h / (2 / K * sin(K * h / 2)), 1e-9);
     /* Arc length along the chords: 240 * 2 rho sin(K h / 2). */
     assert_rel(p->s[240], 240 * 2 / K * sin(K * h / 2), 1e-12);
     assert_int_equal(o.nfold, 0);
@@ -262,6 +264,9 @@ static void test_axis_torus(void **st)
     assert_rel(o.K, Kw, 1e-9);
     assert_true(fabs(o.K / K - 1) <= 1.01 * (K * h) * (K * h) / 3);
     assert_rel(o.kappa, Kw / (1 - Kw), 1e-9);
+    /* The 3-ring average keeps the central points on a circle of radius
+     * rho (1 + 2 cos(K h)) / 3, at the same angles. */
+    assert_rel(o.K_fit, K * h / (2 / Kw * sin(K * h / 2)), 1e-9);
     /* Against the exact innermost curvature: the same (K h)^2 / 3 error,
      * amplified by 1 / (1 - K R) = 1.11. */
     assert_rel(o.kappa, 1 / (1 / K - 1), 1.2 * (K * h) * (K * h) / 3);
@@ -313,6 +318,7 @@ static void test_sections(void **st)
         }
         if (Ks[q] == 0) {
             assert_close(o.K, 0, 1e-12);
+            assert_close(o.K_fit, 0, 1e-12);
             assert_close(o.kappa, 0, 1e-12);
         }
     }
@@ -365,6 +371,46 @@ static void test_axis_fold_window(void **st)
     assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, p), TP_ERR_INPUT);
     tp_error_clear();
     tp_geom_profile_free(&p);
+    synth_free(&S);
+}
+
+/* The ripple of test_axis_fold_window, smaller (d = 0.001: no fold, but
+ * a curvature ripple of 438.6 d (2/3) = 0.29 after the 3-ring average,
+ * three times K): the mean of the norm K_i over the central rings is
+ * rectified far above K, while K_fit, the least-squares slope of the signed
+ * turning angle over the central half (segments from ring 60 to 180, W =
+ * 119 h between the first and last midpoints), keeps the torus's value up
+ * to the projection of the angle ripple dphi sin(k u), dphi = (2/3) d k,
+ * on the line: 12 dphi |sin(k W/2) / k^2 - (W/2) cos(k W/2) / k| / (W^3 /
+ * 6) <= dphi (24 / (k^2 W^3) + 12 / (k W^2)) = 2.3e-4 for the integral.
+ * The sums sample 6 points per wavelength, not the integral: twice that. */
+static void test_axis_fit_ripple(void **st)
+{
+    synth S;
+    synth_make(&S, 241, 48, 12);
+    const double K = 0.1, h = 0.05, lam = 0.3, d = 0.001, k = 2 * M_PI / lam, W = 119 * h;
+    shape sh = {K, 1, 1, 0, 0, 1};
+    synth_state(&S, &sh);
+    tp_geom_opts go;
+    tp_geom_opts_default(&go);
+    tp_geom_axis_out o0, o;
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o0, NULL), TP_OK);
+    for (int i = 0; i < 241; i++) {
+        double u = i * h - 6, phi = K * u, rip = d * sin(k * u);
+        for (int q = 0; q < 48; q++) {
+            double *x = S.x + 3 * (i * 48 + q);
+            x[1] -= rip * cos(phi);
+            x[2] -= rip * sin(phi);
+        }
+    }
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, NULL), TP_OK);
+    assert_true(o.K > 1.5 * K);
+    const double dphi = 2.0 / 3 * d * k, bound = dphi * (24 / (k * k * W * W * W) + 12 / (k * W * W));
+    assert_close(o.K_fit, o0.K_fit, 2 * bound);
+    assert_true(fabs(o.K_fit - o0.K_fit) > 0); /* the ripple is there */
+    go.fit_frac = 0;
+    assert_int_equal(tp_geom_axis(&S.m, S.x, &go, &o, NULL), TP_ERR_INPUT);
+    tp_error_clear();
     synth_free(&S);
 }
 
@@ -532,6 +578,7 @@ int main(void)
         cmocka_unit_test(test_central_stretched), cmocka_unit_test(test_lid_angle),
         cmocka_unit_test(test_axis_torus),        cmocka_unit_test(test_sections),
         cmocka_unit_test(test_axis_fold_window),
+        cmocka_unit_test(test_axis_fit_ripple),
         cmocka_unit_test(test_axis_errors),       cmocka_unit_test(test_wrinkle_single),
         cmocka_unit_test(test_wrinkle_two),       cmocka_unit_test(test_wrinkle_tube),
     };

@@ -149,6 +149,26 @@ EOF
 ); then ok "plot.py theory (Qiu p = 0 root 1.320 alpha, TFT continuity and limit)"
 else fail "plot.py theory against closed forms"; fi
 
+# ---- which curvature the per-run plots use ---------------------------------------------------
+# The fit (K_hat_medial_fit) where branch.csv has it, and then the onset K_w in the same
+# definition (the wrinkling event's K_hat_medial_fit, not the summary's central-10% value), so
+# that K - K_w is one definition; older runs fall back to K_hat_medial, then to the lids.
+if (cd "$ROOT/tools" && $PY - <<'EOF'
+import plot
+new = {"K_hat_lids": 1, "K_hat_medial": 1, "K_hat_medial_fit": 1}
+assert plot.kcol_of(new) == "K_hat_medial_fit"
+assert plot.kcol_of({"K_hat_lids": 1, "K_hat_medial": 1}) == "K_hat_medial"
+assert plot.kcol_of({"K_hat_lids": 1}) == "K_hat_lids"
+assert plot.kcol_of({"M_hat": 1}) is None and plot.kcol_of(None) is None
+s = {"results": {"K_hat_w_medial": 0.061}}
+ev = [{"classification": "wrinkling", "K_hat_medial": 0.061, "K_hat_medial_fit": 0.066}]
+assert plot.onset_K(s, ev, "K_hat_medial_fit") == 0.066
+assert plot.onset_K(s, ev, "K_hat_medial") == 0.061
+assert plot.onset_K(s, [{"classification": "wrinkling", "K_hat_medial": 0.061}], "K_hat_medial_fit") == 0.061
+EOF
+); then ok "plot.py: K column (fit, central 10%, lids) and its onset in the same definition"
+else fail "plot.py: K column choice"; fi
+
 BIN=${TP_BIN:-$ROOT/build/tubepath}
 if [ -x "$BIN" ] && "$BIN" theory --p_hat 0.1 --alpha 0.0183486 --json > "$T/th.json" 2>/dev/null; then
     if (cd "$ROOT/tools" && $PY - "$T/th.json" <<'EOF'

@@ -169,7 +169,7 @@ def load_events(path):
     if not isinstance(ev, list) or not all(isinstance(e, dict) for e in ev):
         raise InputError(f"{path}: corrupt: expected a list of event objects")
     for i, e in enumerate(ev):
-        for k in ("theta_deg", "K_hat_lids", "K_hat_medial", "M_hat"):
+        for k in ("theta_deg", "K_hat_lids", "K_hat_medial", "K_hat_medial_fit", "M_hat"):
             v = e.get(k)
             if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool)
                                   or not math.isfinite(v)):
@@ -343,18 +343,32 @@ def fmt(v, spec=".4g"):
 
 # ---- per-run plots ----------------------------------------------------------------------
 
+# The curvature the per-run plots use, best first: the medial axis's turning-rate fit over
+# the central half (K_hat_medial_fit: the wrinkles' ripple cancels in it, geometry.h), the
+# central 10% mean (K_hat_medial: rectifies the ripple once wrinkled; runs before the fit),
+# the lids.
+K_COLS = {"K_hat_medial_fit": "medial axis, central half", "K_hat_medial": "central medial axis",
+          "K_hat_lids": "lids"}
+
+
+def kcol_of(br):
+    """The K column a plot of branch.csv uses, or None."""
+    return next((k for k in K_COLS if br is not None and k in br), None)
+
+
 def plot_torque(run, br, ev, p, a, case, written, f=1.0):
-    if "M_hat" not in br or not any(k in br for k in ("K_hat_medial", "K_hat_lids")):
+    km = kcol_of(br)
+    if "M_hat" not in br or km is None:
         return "torque.png: branch.csv lacks M_hat or K_hat columns"
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     kmax = 0.0
     for i, (lab, idx) in enumerate(branch_groups(br)):
-        for kcol, ls, mk, what in (("K_hat_medial", "-", ".", "medial axis"),
-                                   ("K_hat_lids", "--", "", "lids")):
-            if kcol in br:
-                ax.plot(br[kcol][idx], br["M_hat"][idx], ls, marker=mk, ms=3, color=colour(i),
-                        label=f"{lab}: K from {what}")
-                kmax = max(kmax, float(np.max(br[kcol][idx], initial=0)))
+        curves = [(km, "-", ".", K_COLS[km])] + \
+            ([("K_hat_lids", "--", "", K_COLS["K_hat_lids"])] if km != "K_hat_lids" else [])
+        for kcol, ls, mk, what in curves:
+            ax.plot(br[kcol][idx], br["M_hat"][idx], ls, marker=mk, ms=3, color=colour(i),
+                    label=f"{lab}: K from the {what}")
+            kmax = max(kmax, float(np.max(br[kcol][idx], initial=0)))
     kmax = max(kmax * 1.05, 1e-3)
     if p is not None:
         K = np.linspace(0, kmax, 400)
@@ -378,9 +392,9 @@ def plot_torque(run, br, ev, p, a, case, written, f=1.0):
             if kw is not None and Kw <= kmax:
                 ax.plot([Kw], [f * qiu_M(Kw, p, a)], "x", color="tab:green", ms=8,
                         label=r"Qiu onset $\hat\kappa_w$ (cubic root)")
-    mark_events(ax, ev, "M_hat")
+    mark_events(ax, ev, "M_hat", km)
     ax.set_xlim(0, kmax)
-    ax.set_xlabel(r"$\hat K = K R$ (medial-axis curvature; from the lids or the central axis)")
+    ax.set_xlabel(r"$\hat K = K R$ (" + K_COLS[km] + (" and lids" if km != "K_hat_lids" else "") + ")")
     ax.set_ylabel(r"$\hat M = M / (E t R^2)$")
     if f == 1:
         ax.set_title(f"{case}: torque, $\\hat p$ = {fmt(p)}, $\\alpha$ = {fmt(a)}")
@@ -393,13 +407,16 @@ def plot_torque(run, br, ev, p, a, case, written, f=1.0):
     return None
 
 
-def mark_events(ax, ev, ycol):
+def mark_events(ax, ev, ycol, kcol="K_hat_medial"):
+    """Events at (K, y): K from kcol (the plot's medial column; the event's K_hat_medial where it
+    lacks kcol) and from the lids."""
     first = True
     for e in ev:
         y = num(e.get(ycol))
         if y is None:
             continue
-        km, kl = num(e.get("K_hat_medial")), num(e.get("K_hat_lids"))
+        km = num(e.get(kcol if kcol in e else "K_hat_medial"))
+        kl = num(e.get("K_hat_lids"))
         if km is not None:
             ax.plot([km], [y], "o", color="tab:red", ms=7, mfc="none", mew=1.5,
                     label="events (K medial)" if first else None)
@@ -414,7 +431,14 @@ def mark_events(ax, ev, ycol):
         first = False
 
 
-def onset_K(s, ev):
+def onset_K(s, ev, kcol="K_hat_medial"):
+    """The measured onset K_hat_w: in kcol's definition where kcol is the fit (the first
+    wrinkling event's K_hat_medial_fit, so that K - K_w on a plot is in one definition),
+    else the summary's K_hat_w_medial."""
+    if kcol == "K_hat_medial_fit":
+        for e in ev:
+            if e.get("classification") == "wrinkling" and num(e.get(kcol)) is not None:
+                return num(e[kcol])
     Kw = num(get(s, "results", "K_hat_w_medial"))
     if Kw is None:
         for e in ev:
@@ -424,10 +448,10 @@ def onset_K(s, ev):
 
 
 def plot_wrinkles(run, br, ev, s, p, a, case, written):
-    kcol = "K_hat_medial" if "K_hat_medial" in br else "K_hat_lids"
-    if kcol not in br or "A" not in br or "lambda" not in br:
+    kcol = kcol_of(br)
+    if kcol is None or "A" not in br or "lambda" not in br:
         return "wrinkles.png: branch.csv lacks A, lambda or K_hat columns"
-    Kw = onset_K(s, ev)
+    Kw = onset_K(s, ev, kcol)
     has_tw = "theta_w_deg" in br
     npan = 2 + has_tw + (Kw is not None and p is not None)
     fig, axs = plt.subplots(1, npan, figsize=(5 * npan, 4.2))
@@ -459,8 +483,7 @@ def plot_wrinkles(run, br, ev, s, p, a, case, written):
     for ax in axs[:2 + has_tw]:
         if Kw is not None:
             ax.axvline(Kw, color="tab:red", ls="--", lw=0.8, label=r"measured onset $\hat K_w$")
-        ax.set_xlabel(r"$\hat K = K R$ (" + ("central medial axis" if kcol == "K_hat_medial"
-                                             else "from the lids") + ")")
+        ax.set_xlabel(r"$\hat K = K R$ (" + K_COLS[kcol] + ")")
     axs[0].set_ylabel(r"wrinkle amplitude $A / R_0$")
     axs[1].set_ylabel(r"wrinkle wavelength $\lambda / R_0$ (0 = no wrinkle: not shown)")
     axs[0].set_title(f"{case}: amplitude")
@@ -530,8 +553,8 @@ def plot_eigen(run, br, ev, case, written):
 
 
 def plot_nz(run, br, p, case, written, f=1.0, a=None):
-    kcol = "K_hat_medial" if "K_hat_medial" in br else "K_hat_lids"
-    if "N_z" not in br or kcol not in br:
+    kcol = kcol_of(br)
+    if "N_z" not in br or kcol is None:
         return None                        # no N_z column yet: nothing to say
     fig, ax = plt.subplots(figsize=(7, 4.8))
     for i, (lab, idx) in enumerate(branch_groups(br)):
@@ -543,7 +566,7 @@ def plot_nz(run, br, p, case, written, f=1.0, a=None):
     if a is not None and a > 0:
         # the critical compressive resultant N_c = 2 sqrt(B Y) / R = 2 alpha E t (eq. sigma_c)
         ax.axhline(-2 * a * f, color="tab:red", ls="-.", lw=0.9, label=r"$-N_c = -2\alpha\,Et$")
-    ax.set_xlabel(r"$\hat K = K R$")
+    ax.set_xlabel(r"$\hat K = K R$ (" + K_COLS[kcol] + ")")
     ax.set_ylabel(r"innermost axial resultant $N_z / (E t)$")
     ax.set_title(f"{case}: axial stress on the compressed line")
     ax.legend(fontsize=7)
@@ -731,7 +754,7 @@ def plot_ry(run, br, ev, s, case, written, rows=None):
     if not rows:
         return "ry.png: none of the chosen rows has a profiles/row_NNNN.csv (folded states have none)"
     labels = br.get("branch") or ["fundamental"] * n
-    kcol = "K_hat_medial" if "K_hat_medial" in br else ("K_hat_lids" if "K_hat_lids" in br else None)
+    kcol = kcol_of(br)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, 5.2))
     curves = []
     for i in rows:
@@ -796,8 +819,7 @@ def state_desc(run, vtu, br, ev):
     """A title fragment for a state file: theta and K_hat where events.json or branch.csv
     know them, else ''."""
     rel = os.path.relpath(vtu, run)
-    kcol = None if br is None else \
-        ("K_hat_medial" if "K_hat_medial" in br else ("K_hat_lids" if "K_hat_lids" in br else None))
+    kcol = kcol_of(br)
     if rel == "state_final.vtu" and br is not None and "theta_deg" in br and len(br["theta_deg"]):
         lab = (br.get("branch") or ["?"])[-1]
         return (f"final state ({lab}): $\\theta$ = {fmt(float(br['theta_deg'][-1]))} deg, "

@@ -337,6 +337,7 @@ void tp_geom_opts_default(tp_geom_opts *o)
     o->fold_window = 0;
     o->central_frac = 0.10;
     o->end_frac = 0.10;
+    o->fit_frac = 0.5;
 }
 
 tp_geom_profile *tp_geom_profile_create(int n)
@@ -459,10 +460,11 @@ static int ring_section(const rings *r, const double *x, int k, const double c[3
 static int axis_check_opts(const tp_geom_opts *o)
 {
     if (o->window < 1 || o->window % 2 == 0 || (o->fold_window > o->window && o->fold_window % 2 == 0) ||
-        !(o->central_frac > 0 && o->central_frac <= 1) || !(o->end_frac >= 0 && o->end_frac < 0.5)) {
+        !(o->central_frac > 0 && o->central_frac <= 1) || !(o->end_frac >= 0 && o->end_frac < 0.5) ||
+        !(o->fit_frac > 0 && o->fit_frac <= 1)) {
         tp_error_set(TP_ERR_INPUT, "tp_geom_axis: window %d must be odd >= 1, fold_window %d odd when above it, "
-                     "central_frac %g in (0, 1], end_frac %g in [0, 0.5)", o->window, o->fold_window,
-                     o->central_frac, o->end_frac);
+                     "central_frac %g and fit_frac %g in (0, 1], end_frac %g in [0, 0.5)", o->window,
+                     o->fold_window, o->central_frac, o->fit_frac, o->end_frac);
         return TP_ERR_INPUT;
     }
     return TP_OK;
@@ -507,6 +509,25 @@ static int arc_and_curvature(const double *c, int n, double *s, double *K)
     K[0] = K[1];
     K[n - 1] = K[n - 2];
     return TP_OK;
+}
+
+/* K_fit (geometry.h): the least-squares slope of the segments' unwrapped
+ * turning angle phi against their midpoints' arc length, over the segments
+ * between rings i0 .. i1 (at least two). */
+static double turning_rate(const double *c, const double *s, int i0, int i1)
+{
+    double n = 0, S = 0, P = 0, SP = 0, SS = 0, prev = 0, off = 0;
+    for (int k = i0; k < i1; k++) {
+        const double *a = c + 3 * k, *b = a + 3;
+        double phi = atan2(-(b[1] - a[1]), b[2] - a[2]) + off, sk = 0.5 * (s[k] + s[k + 1]) - s[i0];
+        if (k > i0) { /* unwrap: consecutive segments turn by far less than pi */
+            while (phi - prev > M_PI) phi -= 2 * M_PI, off -= 2 * M_PI;
+            while (phi - prev < -M_PI) phi += 2 * M_PI, off += 2 * M_PI;
+        }
+        prev = phi;
+        n += 1, S += sk, P += phi, SP += sk * phi, SS += sk * sk;
+    }
+    return (n * SP - S * P) / (n * SS - S * S);
 }
 
 int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_geom_axis_out *out,
@@ -606,8 +627,12 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
         out->Ry += p->Ry[i] / nc;
         out->Rin += p->Rin[i] / nc;
     }
+    int f0, f1;
+    central_range(n, o->fit_frac, &f0, &f1);
+    if (f1 - f0 < 2) f0 = f0 > 0 ? f0 - 1 : f0, f1 = f1 < n - 1 ? f1 + 1 : f1; /* two segments at least */
+    out->K_fit = turning_rate(p->c, p->s, f0, f1);
     out->length = p->s[n - 1];
-    if (!isfinite(out->K) || !isfinite(out->kappa) || !isfinite(out->Rx) || !isfinite(out->Ry) ||
+    if (!isfinite(out->K) || !isfinite(out->K_fit) || !isfinite(out->kappa) || !isfinite(out->Rx) || !isfinite(out->Ry) ||
         !isfinite(out->Rin) || !isfinite(out->length)) {
         tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: non-finite central curvature or radii");
         rc = TP_ERR_NUMERIC;

@@ -93,6 +93,7 @@ typedef struct tp_geom_opts {
                             least a wrinkle wavelength; <= window: the same average (0) */
     double central_frac; /* rings averaged for the summary (0.10) */
     double end_frac;     /* arc length excluded at each end for wrinkles (0.10) */
+    double fit_frac;     /* rings of the turning-rate fit K_fit (0.5) */
 } tp_geom_opts;
 void tp_geom_opts_default(tp_geom_opts *o);
 
@@ -113,6 +114,7 @@ void tp_geom_profile_free(tp_geom_profile **p);
 typedef struct tp_geom_axis_out {
     int ring0, ring1;   /* central rings averaged (central_frac) */
     double K, kappa;    /* means of K and kappa over those rings */
+    double K_fit;       /* least-squares turning rate over the central fit_frac */
     double Rx, Ry, Rin; /* means of Rx, Ry, Rin over those rings */
     double length;      /* arc length of the smoothed medial axis */
     int nfold;          /* rings outside the centre with K Rin >= 1 */
@@ -153,6 +155,18 @@ typedef struct tp_geom_axis_out {
  *    (eq. mean_kappa), averaged with K, Rx, Ry, Rin over the central rings
  *    |i - (n-1)/2| <= central_frac (n-1)/2 (at least the middle ring or
  *    two), clipped to the interior nodes 1 .. n-2.
+ *  - K_fit: the slope of the least-squares line through (s_k, phi_k) over
+ *    the segments k (c~_k to c~_k+1) of the central fit_frac of the rings,
+ *    phi_k = atan2(-t_y, t_z) the segment's turning angle in the bending
+ *    plane (unwrapped), s_k its midpoint's arc length: the mean of the
+ *    signed curvature under a parabolic weight vanishing at the window's
+ *    ends. On a circular arc it is K itself (equal turning per equal chord).
+ *    Why: K_i is a norm, so the centroids' wrinkle ripple d sin(2 pi u /
+ *    lambda) rectifies into it (K_hat 0.16-0.6 on the quick start's and
+ *    the series' wrinkled branches, twice the lids' value and more), while
+ *    in the signed turning angle it cancels, up to 12 dphi / (k W^2) for
+ *    a window W holding many wavelengths (k = 2 pi / lambda, dphi = d k
+ *    the ripple's tangent angle): the projection of a sinusoid on the line.
  * prof may be NULL; if not, prof->n must equal m->nring.
  *  - the fold test: with fold_window > window, K_f is K of the centroids
  *    averaged over fold_window rings. Wrinkles move the ring centroids, and

@@ -75,6 +75,7 @@
 
 typedef struct obs {
     double gamma, kappa_lids, K_lids, K_med, kappa_med, M, Rx, Ry, lambda, A;
+    double K_fit;      /* K_hat of the medial axis's turning-rate fit, central half (geometry.h) */
     double N_z;        /* axial stress resultant / (E t) on the innermost line, central half */
     double kthth_inner;/* R kappa_thth on the innermost line, central half (analysis.curvature) */
     double theta_w;    /* wrinkle extent (radians); 0 until the reference exists */
@@ -157,6 +158,7 @@ static int observe(bend *b, const double *x, double dEdl, obs *o)
     if (rc == TP_ERR_NUMERIC) { o->folded = 1; tp_error_clear(); return TP_OK; }
     if (rc) return rc;
     o->K_med = ax.K * r->R_p;
+    o->K_fit = ax.K_fit * r->R_p;
     o->kappa_med = ax.kappa * r->R_p;
     o->Rx = ax.Rx;
     o->Ry = ax.Ry;
@@ -197,7 +199,7 @@ static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
 
 static const char *const base_cols[] = {
     "step", "theta_deg", "gamma_deg", "kappa_hat_lids", "K_hat_lids", "K_hat_medial", "kappa_hat_medial",
-    "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
+    "K_hat_medial_fit", "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
     "lambda", "A", "N_z", "N_z_tft" };
 #define NBASE ((int)(sizeof base_cols / sizeof base_cols[0]))
 /* Only with analysis.curvature (absent otherwise: the header says which). */
@@ -337,7 +339,7 @@ static int write_row(bend *b, const char *label, const double *x, const tp_cont_
         mt = b->ye * th.tft_M, mq = b->ye * th.qiu_M, nt = b->ye * th.tft_n_z, twt = th.tft_theta_w;
     } else tp_error_clear();
     double base[NBASE] = { b->step, pt->lam / DEG, o->gamma / DEG, o->kappa_lids, o->K_lids, o->K_med,
-                           o->kappa_med, o->M, mt, mq, term[TP_TERM_STRETCH], term[TP_TERM_BEND],
+                           o->kappa_med, o->K_fit, o->M, mt, mq, term[TP_TERM_STRETCH], term[TP_TERM_BEND],
                            term[TP_TERM_PRESSURE], term[TP_TERM_HANDS], term[TP_TERM_CM], E, o->Rx, o->Ry,
                            o->lambda, o->A, o->N_z, nt };
     int k = 0;
@@ -437,6 +439,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     cJSON_AddNumberToObject(e, "K_hat_lids", o.K_lids);
     cJSON_AddNumberToObject(e, "K_hat_medial", o.K_med);
     cJSON_AddNumberToObject(e, "kappa_hat_medial", o.kappa_med);
+    cJSON_AddNumberToObject(e, "K_hat_medial_fit", o.K_fit);
     cJSON_AddNumberToObject(e, "M_hat", o.M);
     if (b->curv) {
         cJSON_AddNumberToObject(e, "kappa_thth_inner", o.kthth_inner);
