@@ -169,6 +169,21 @@ EOF
 ); then ok "plot.py: K column (fit, central 10%, lids) and its onset in the same definition"
 else fail "plot.py: K column choice"; fi
 
+# A pressure series has one alpha per run (at its pressurized R): beyond three, onset.png
+# draws one theory curve, at the median alpha, and Qiu's value at each run's own alpha.
+mkdir -p "$T/series"
+if (cd "$ROOT/tools" && $PY - "$T/series" <<'EOF'
+import sys, plot
+rows = [{"case": "s", "p_hat": p, "alpha": a, "K_w_medial": p / 2 + 2 * a, "K_w_lids": None,
+         "M_w": 1.6 * p} for p, a in ((0.013, 0.00242), (0.026, 0.00240), (0.09, 0.00227),
+                                       (0.13, 0.00220), (0.19, 0.00212))]
+w = []
+assert plot.plot_onsets(rows, sys.argv[1], w) is None
+assert len(w) == 1 and w[0].endswith("onset.png"), w
+EOF
+) && is_png "$T/series/onset.png"; then ok "plot.py across five runs of five alphas: onset.png"
+else fail "plot.py onset.png over five alphas"; fi
+
 BIN=${TP_BIN:-$ROOT/build/tubepath}
 if [ -x "$BIN" ] && "$BIN" theory --p_hat 0.1 --alpha 0.0183486 --json > "$T/th.json" 2>/dev/null; then
     if (cd "$ROOT/tools" && $PY - "$T/th.json" <<'EOF'

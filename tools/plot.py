@@ -947,15 +947,28 @@ def plot_onsets(rows, out_dir, written):
     ax1.plot(P, P / 2, "k--", label=r"TFT $\hat K_w = \hat p/2$")
     ax2.plot(P, math.pi * P / 2, "k--", label=r"TFT $\hat M_w = \pi\hat p/2$")
     alphas = sorted({round(r["alpha"], 12) for r in rows if r["alpha"] is not None})
-    for j, a in enumerate(alphas):
+    # One theory curve per alpha up to three; beyond (a pressure series: alpha at each run's
+    # pressurized R), the curve at the median alpha, labelled with the range, and Qiu's value
+    # at each run's own (p_hat, alpha) as a cross beside its point.
+    curves = alphas if len(alphas) <= 3 else [alphas[len(alphas) // 2]]
+    for j, a in enumerate(curves):
         kw = [qiu_kappa_w(p, a) for p in P]
         Kq = np.array([np.nan if k is None else k / (1 + k) for k in kw])
         Mq = np.array([np.nan if k is None else qiu_M(k / (1 + k), p, a) for k, p in zip(kw, P)])
-        lab = f" ($\\alpha$ = {a:.4g})"
+        lab = f" ($\\alpha$ = {a:.4g})" if len(curves) == len(alphas) else \
+            f" ($\\alpha$ = {a:.4g}; the runs' {alphas[0]:.4g}-{alphas[-1]:.4g})"
         ax1.plot(P, Kq, "-", color=colour(j + 2), label="Qiu's cubic" + lab)
         ax1.plot(P, P / 2 + 2 * a, ":", color=colour(j + 2),
                  label=r"TFT with $N_c$: $\hat p/2+2\alpha$" + lab)
         ax2.plot(P, Mq, "-", color=colour(j + 2), label="Qiu" + lab)
+    if len(curves) < len(alphas):
+        own = [(r["p_hat"], qiu_kappa_w(r["p_hat"], r["alpha"]), r["alpha"]) for r in rows
+               if r["alpha"] is not None]
+        own = [(p, k, a) for p, k, a in own if k is not None]
+        ax1.plot([p for p, _, _ in own], [k / (1 + k) for _, k, _ in own], "x", color="tab:green",
+                 ms=7, label="Qiu at each run's own alpha")
+        ax2.plot([p for p, _, _ in own], [qiu_M(k / (1 + k), p, a) for p, k, a in own], "x",
+                 color="tab:green", ms=7, label="Qiu at each run's own alpha")
     have = [r for r in rows if r["K_w_medial"] is not None or r["K_w_lids"] is not None]
     if have:
         ax1.plot([r["p_hat"] for r in have if r["K_w_medial"] is not None],
