@@ -199,8 +199,8 @@ static double rel(double a, double b) { return b != 0 ? (a - b) / b : 0; }
 
 static const char *const base_cols[] = {
     "step", "theta_deg", "gamma_deg", "kappa_hat_lids", "K_hat_lids", "K_hat_medial", "kappa_hat_medial",
-    "K_hat_medial_fit", "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm", "E_total", "Rx", "Ry",
-    "lambda", "A", "N_z", "N_z_tft" };
+    "K_hat_medial_fit", "M_hat", "M_hat_tft", "M_hat_qiu", "E_stretch", "E_bend", "E_pV", "E_hands", "E_cm",
+    "E_total", "Rx", "Ry", "lambda", "A", "N_z", "N_z_tft" };
 #define NBASE ((int)(sizeof base_cols / sizeof base_cols[0]))
 /* Only with analysis.curvature (absent otherwise: the header says which). */
 static const char *const curv_cols[] = { "kappa_thth_inner", "theta_w_deg", "theta_w_tft_deg" };
