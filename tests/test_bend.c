@@ -101,6 +101,16 @@ static void test_wrinkling(void **s)
     assert_true(K_w < 1.5 * Kq);
     assert_string_equal(cJSON_GetObjectItem(e, "reference")->valuestring, "followed");
     assert_true(cJSON_GetObjectItem(e, "reference_negative_eigenvalues")->valueint > 0);
+    /* The reference is timed as part of the switch: both timers lie inside
+     * the "branch switching" phase's wall time. */
+    cJSON *tm = cJSON_GetObjectItem(sum, "timers"), *ph, *sw_ph = NULL;
+    cJSON_ArrayForEach(ph, cJSON_GetObjectItem(sum, "phases"))
+        if (!strcmp(cJSON_GetObjectItem(ph, "name")->valuestring, "branch switching")) sw_ph = ph;
+    assert_non_null(sw_ph);
+    const double t_ref = cJSON_GetObjectItem(tm, "events.switch_reference")->valuedouble,
+                 t_sw = cJSON_GetObjectItem(tm, "events.switch")->valuedouble;
+    assert_true(t_ref > 0 && t_sw > 0);
+    assert_true(t_ref + t_sw <= cJSON_GetObjectItem(sw_ph, "wall_seconds")->valuedouble * (1 + 1e-9));
 
     /* The same run with the known-branch reference skipped (as where many
      * modes cross at once): the relaxation does not depend on the

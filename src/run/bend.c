@@ -511,6 +511,11 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * modes cross in one step, the reference took over 30 minutes. Any
          * stable state is off so unstable a branch; the reference would only
          * add the energy comparison. */
+        /* The reference is the switch's cost, not the location's: its phase
+         * and its own timer (at p_hat 0.164 it took 29 of the 31 minutes the
+         * report had put under "event location"). */
+        tp_phase_enter("branch switching");
+        t0 = tp_wtime();
         memcpy(xref, kind == TP_EVENT_FOLD ? ev.x : tp_cont_x(c), sizeof(double) * n);
         double Eref = INFINITY;
         const char *noref = NULL;
@@ -555,9 +560,9 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * ("followed"), or as at a fold (why there was no reference) */
         if (kind != TP_EVENT_FOLD) cJSON_AddStringToObject(e, "reference", noref ? noref : "followed");
         if (noref) memcpy(xref, ev.x, sizeof(double) * n);
+        tp_time_add("events.switch_reference", tp_wtime() - t0);
         int found = 0;
         double Es = 0;
-        tp_phase_enter("branch switching");
         t0 = tp_wtime();
         rc = tp_cont_switch(&b->ops, &b->co, &ev, dl, r->cs.switch_amp * r->mesh->edge_mean, tp_tube_relax, xref,
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
