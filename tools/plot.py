@@ -362,9 +362,9 @@ def plot_torque(run, br, ev, p, a, case, written, f=1.0):
         return "torque.png: branch.csv lacks M_hat or K_hat columns"
     fig, ax = plt.subplots(figsize=(7.5, 5.2))
     kmax = 0.0
+    curves = [(km, "-", ".", K_COLS[km])] + \
+        ([("K_hat_lids", "--", "", K_COLS["K_hat_lids"])] if km != "K_hat_lids" else [])
     for i, (lab, idx) in enumerate(branch_groups(br)):
-        curves = [(km, "-", ".", K_COLS[km])] + \
-            ([("K_hat_lids", "--", "", K_COLS["K_hat_lids"])] if km != "K_hat_lids" else [])
         for kcol, ls, mk, what in curves:
             ax.plot(br[kcol][idx], br["M_hat"][idx], ls, marker=mk, ms=3, color=colour(i),
                     label=f"{lab}: K from the {what}")
@@ -431,20 +431,20 @@ def mark_events(ax, ev, ycol, kcol="K_hat_medial"):
         first = False
 
 
+def wrinkling_value(ev, key):
+    """key of the first event classified wrinkling that has it, or None."""
+    return next((num(e[key]) for e in ev
+                 if e.get("classification") == "wrinkling" and num(e.get(key)) is not None), None)
+
+
 def onset_K(s, ev, kcol="K_hat_medial"):
     """The measured onset K_hat_w: in kcol's definition where kcol is the fit (the first
     wrinkling event's K_hat_medial_fit, so that K - K_w on a plot is in one definition),
-    else the summary's K_hat_w_medial."""
-    if kcol == "K_hat_medial_fit":
-        for e in ev:
-            if e.get("classification") == "wrinkling" and num(e.get(kcol)) is not None:
-                return num(e[kcol])
-    Kw = num(get(s, "results", "K_hat_w_medial"))
+    else the summary's K_hat_w_medial (the wrinkling event's K_hat_medial without one)."""
+    Kw = wrinkling_value(ev, kcol) if kcol == "K_hat_medial_fit" else None
     if Kw is None:
-        for e in ev:
-            if e.get("classification") == "wrinkling" and num(e.get("K_hat_medial")) is not None:
-                return num(e["K_hat_medial"])
-    return Kw
+        Kw = num(get(s, "results", "K_hat_w_medial"))
+    return Kw if Kw is not None else wrinkling_value(ev, "K_hat_medial")
 
 
 def plot_wrinkles(run, br, ev, s, p, a, case, written):

@@ -632,8 +632,8 @@ int tp_geom_axis(const tp_mesh *m, const double *x, const tp_geom_opts *o, tp_ge
     if (f1 - f0 < 2) f0 = f0 > 0 ? f0 - 1 : f0, f1 = f1 < n - 1 ? f1 + 1 : f1; /* two segments at least */
     out->K_fit = turning_rate(p->c, p->s, f0, f1);
     out->length = p->s[n - 1];
-    if (!isfinite(out->K) || !isfinite(out->K_fit) || !isfinite(out->kappa) || !isfinite(out->Rx) || !isfinite(out->Ry) ||
-        !isfinite(out->Rin) || !isfinite(out->length)) {
+    if (!isfinite(out->K) || !isfinite(out->K_fit) || !isfinite(out->kappa) || !isfinite(out->Rx) ||
+        !isfinite(out->Ry) || !isfinite(out->Rin) || !isfinite(out->length)) {
         tp_error_set(TP_ERR_NUMERIC, "tp_geom_axis: non-finite central curvature or radii");
         rc = TP_ERR_NUMERIC;
     }

@@ -510,56 +510,57 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * = 8 lifts), 10-16 times an LL^T, and at p_hat 0.013, where 16
          * modes cross in one step, the reference took over 30 minutes. Any
          * stable state is off so unstable a branch; the reference would only
-         * add the energy comparison. */
-        /* The reference is the switch's cost, not the location's: its phase
-         * and its own timer (at p_hat 0.164 it took 29 of the 31 minutes the
+         * add the energy comparison. The reference is the switch's cost,
+         * not the location's: its phase and its own timer (at p_hat 0.164 it took 29 of the 31 minutes the
          * report had put under "event location"). */
         tp_phase_enter("branch switching");
         t0 = tp_wtime();
         memcpy(xref, kind == TP_EVENT_FOLD ? ev.x : tp_cont_x(c), sizeof(double) * n);
         double Eref = INFINITY;
-        const char *noref = NULL;
-        if (kind != TP_EVENT_FOLD && ev.neg_after > r->cs.switch_ref_max_neg) {
-            noref = "skipped";
-            tp_run_warn(r, "event %d: the known branch has %d negative eigenvalues past the event, more than "
-                           "analysis.switch_reference_max_neg = %d: the switch follows no reference and takes any "
-                           "stable state, as at a fold",
-                        id, ev.neg_after, r->cs.switch_ref_max_neg);
-        } else if (kind != TP_EVENT_FOLD) {
-            int it;
-            double res = 0;
-            const double l0 = tp_cont_lambda(c);
-            for (int k = 1; k <= 8 && !rc && !noref; k++) {
-                const double lk = l0 + (ev.lam + dl - l0) * k / 8;
-                rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, &it, &res);
-                if (!rc && !(res < b->co.ftol)) {
-                    noref = "unconverged";
-                    tp_run_warn(r, "event %d: following the known branch, Newton stalled at theta %.6f deg (rms force "
-                                   "%.3g, solver.ftol %.3g): the switch has no reference and takes any stable state, "
-                                   "as at a fold",
-                                id, lk / DEG, res, b->co.ftol);
+        if (kind != TP_EVENT_FOLD) {
+            const char *noref = NULL; /* why there is no reference, or NULL */
+            if (ev.neg_after > r->cs.switch_ref_max_neg) {
+                noref = "skipped";
+                tp_run_warn(r, "event %d: the known branch has %d negative eigenvalues past the event, more than "
+                               "analysis.switch_reference_max_neg = %d: the switch follows no reference and takes "
+                               "any stable state, as at a fold",
+                            id, ev.neg_after, r->cs.switch_ref_max_neg);
+            } else {
+                int it;
+                double res = 0;
+                const double l0 = tp_cont_lambda(c);
+                for (int k = 1; k <= 8 && !rc && !noref; k++) {
+                    const double lk = l0 + (ev.lam + dl - l0) * k / 8;
+                    rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, &it, &res);
+                    if (!rc && !(res < b->co.ftol)) {
+                        noref = "unconverged";
+                        tp_run_warn(r, "event %d: following the known branch, Newton stalled at theta %.6f deg "
+                                       "(rms force %.3g, solver.ftol %.3g): the switch has no reference and takes "
+                                       "any stable state, as at a fold",
+                                    id, lk / DEG, res, b->co.ftol);
+                    }
+                }
+                tp_factor_info fr = { .neg = -1 };
+                if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
+                if (rc) { free(xref); tp_event_clear(&ev); return rc; }
+                if (!noref) {
+                    Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
+                    cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
+                    if (fr.neg == 0) {
+                        noref = "stable";
+                        tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable (Newton left "
+                                       "it): the switch has no reference and takes any stable state, as at a fold",
+                                    id, (ev.lam + dl) / DEG);
+                        cJSON_AddNumberToObject(e, "reference_energy_discarded", Eref);
+                        Eref = INFINITY;
+                    }
                 }
             }
-            tp_factor_info fr = { .neg = -1 };
-            if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
-            if (rc) { free(xref); tp_event_clear(&ev); return rc; }
-            if (!noref) {
-                Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
-                cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
-                if (fr.neg == 0) {
-                    noref = "stable";
-                    tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable (Newton left it): "
-                                   "the switch has no reference and takes any stable state, as at a fold",
-                                id, (ev.lam + dl) / DEG);
-                    cJSON_AddNumberToObject(e, "reference_energy_discarded", Eref);
-                    Eref = INFINITY;
-                }
-            }
+            /* how the switch judged its candidates: against the known
+             * branch ("followed"), or as at a fold (why there was none) */
+            cJSON_AddStringToObject(e, "reference", noref ? noref : "followed");
+            if (noref) memcpy(xref, ev.x, sizeof(double) * n);
         }
-        /* how the switch judged its candidates: against the known branch
-         * ("followed"), or as at a fold (why there was no reference) */
-        if (kind != TP_EVENT_FOLD) cJSON_AddStringToObject(e, "reference", noref ? noref : "followed");
-        if (noref) memcpy(xref, ev.x, sizeof(double) * n);
         tp_time_add("events.switch_reference", tp_wtime() - t0);
         int found = 0;
         double Es = 0;
