@@ -102,15 +102,88 @@ static void test_pressurized_strains(void **s)
     tp_mesh_free(&m);
 }
 
-/* Expansion of shifted steps (tp_solve_opts.expand, newton.c): a relaxation
- * that starts far from its minimum on negative curvature, the straight tube
- * with the hands' targets tilted to 22 degrees at once, crawls through
- * shifted steps (here 331 of 336 iterations, 1011 factorizations). With
- * expansion it must reach the same equilibrium (force below ftol, the same
- * energy to 1e-10 relative: one basin) with doubled steps accepted and fewer
- * factorizations, the point of it (430 when written). At 25 degrees the two
- * end in different minima and at 40 the uncapped doublings crumpled the
- * mesh: starts that far are not what relaxations see, and not tested. */
+/* The lift probe (newton.c): the straight tube with the hands' targets at
+ * 22 degrees relaxes to a stable state (ARPACK's lowest eigenvalue > 0)
+ * whose sparse part A is indefinite: there the Cholesky-only LL^T (roll
+ * lift alone) fails, the lifted probe completes (here at the second: 6
+ * lifts, 3 per probe), and the next probe completes with the lifts it
+ * remembered, adding none. Newton from that state (rms force below 1e-10) to ftol 1e-14 must
+ * take unshifted steps and converge quadratically: 1e-10 -> 1e-20 in one
+ * exact step, so 3 iterations allow for the round-off floor (about 1e-15
+ * here) and the stall check. Before the
+ * probe, 60 iterations there were all shifted (mu 0.008 against
+ * lambda_min 2.7e-4) and took the force only from 1e-10 to 7e-12. With
+ * expansion on, no doubling may be taken at that state: its gains are
+ * below the energy's round-off. */
+static void test_newton_lift_probe(void **s)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 3, .edge = 0.25 };
+    tp_mesh *m = tp_mesh_create(&mo);
+    assert_non_null(m);
+    tp_model *M = make_model(m, 0.02, 0.02);
+    tp_model_params_of(M)->theta = 22 * M_PI / 180;
+    const int n = 3 * m->nv, fv = top_vertex(m);
+    tp_hess *H = tp_hess_create(m, fv, 4);
+    double *x = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
+    memcpy(x, m->x0, sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats st;
+    assert_int_equal(tp_newton(M, H, x, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    /* stable, with an indefinite sparse part */
+    tp_hess *Hf = tp_hess_create(m, fv, 4);
+    assert_int_equal(tp_model_hessian(M, x, Hf), TP_OK);
+    double ev[1];
+    tp_eig_opts eo = { .k = 1, .sigma = -1e-3, .tol = 0, .maxiter = 1000 };
+    assert_int_equal(tp_eigs_smallest(Hf, &eo, NULL, 0, NULL, ev, NULL), 1);
+    assert_true(ev[0] > 0);
+    tp_hess_free(&Hf);
+    Hf = tp_hess_create(m, fv, 4);
+    assert_int_equal(tp_model_hessian(M, x, Hf), TP_OK);
+    tp_factor_info fi;
+    assert_int_equal(tp_hess_factor(Hf, 0, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
+    assert_int_equal(fi.posdef, 0);
+    fi.posdef = 0;
+    for (int k = 0; k < 2 && !fi.posdef; k++) assert_int_equal(tp_hess_factor(Hf, 0, TP_FACTOR_LLT_TRY, &fi), TP_OK);
+    assert_int_equal(fi.posdef, 1);
+    const long lifts = tp_counter_get("hess.lift");
+    assert_int_equal(tp_hess_factor(Hf, 0, TP_FACTOR_LLT_TRY, &fi), TP_OK);
+    assert_int_equal(fi.posdef, 1);
+    assert_int_equal(tp_counter_get("hess.lift"), lifts);
+    tp_hess_free(&Hf);
+    /* unshifted, quadratic, no doubling */
+    for (int e = 0; e <= 1; e++) {
+        memcpy(x1, x, sizeof(double) * n);
+        tp_solve_opts o2 = { .ftol = 1e-14, .xtol = 1e-30, .maxiter = 60, .indefinite = TP_INDEF_SHIFT, .quiet = 1,
+                             .expand = e };
+        assert_int_equal(tp_newton(M, H, x1, &o2, &st), TP_OK);
+        fprintf(stderr, "from rms %.3e: expand %d, %d iterations, %d shifted, %d doublings, rms %.3e\n", o.ftol, e,
+                st.iter, st.nshift, st.nexpand, st.frms);
+        assert_int_equal(st.reason, TP_CONVERGED);
+        assert_true(st.iter <= 3);
+        assert_int_equal(st.nshift, 0);
+        assert_int_equal(st.nexpand, 0);
+    }
+    free(x); free(x1);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
+/* Expansion of shifted steps (tp_solve_opts.expand, newton.c): from a start
+ * far from its minimum on negative curvature, the straight tube with the
+ * hands' targets tilted to 22 degrees at once, expansion must take doubled
+ * steps and reach the same equilibrium as plain Newton (force below ftol,
+ * the same energy to 1e-10 relative: one basin). It no longer saves
+ * factorizations here: the crawl it was measured on (331 of 336 iterations
+ * shifted, 1011 factorizations; 430 with expansion) was the lift probe's
+ * (test_newton_lift_probe), and with the probe plain Newton takes about 37
+ * iterations and 108 factorizations, expansion about 70 and 210. What it
+ * saves is on a snap's flat descent (DECISIONS.md: at bend_p026's kink the
+ * same 500 iterations end at rms force 3.7e-9 with it, 1.9e-8 without). At
+ * 25 degrees the two end in different minima and at 40 the uncapped
+ * doublings crumpled the mesh: starts that far are not what relaxations
+ * see, and not tested. */
 static void test_newton_expand(void **s)
 {
     tp_mesh_opts mo = { .R0 = 1, .L0 = 3, .edge = 0.25 };
@@ -135,7 +208,6 @@ static void test_newton_expand(void **s)
     assert_true(s0.nshift > 0);
     assert_int_equal(s0.nexpand, 0);
     assert_true(s1.nexpand > 0);
-    assert_true(s1.nfactor < s0.nfactor);
     assert_close(s1.energy, s0.energy, 1e-10 * fabs(s0.energy));
     free(x0); free(x1);
     tp_hess_free(&H);
@@ -225,6 +297,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_newton_cg_same),
         cmocka_unit_test(test_pressurized_strains),
+        cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_arclength),

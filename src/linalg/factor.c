@@ -14,7 +14,14 @@
  * supernodal LL^T of A plus the roll lift (below) with quick return; it
  * tells whether A + K > 0 (minor = failing column of the permuted matrix)
  * and, when it is, the exact inertia of H + shift I, as TP_FACTOR_LLT does
- * (no coordinate lift, no LDL^T). Without the roll lift it answered for A,
+ * (no coordinate lift, no LDL^T). It depends on the state alone, not on the
+ * lifts earlier factorizations left (the eigen-solver's values then do not
+ * depend on the run's history). It fails on every bent state whose A (H
+ * without its lid and gauge terms) has a negative rigid-rotation mode that
+ * the lid terms make up for, so shifted Newton probes with
+ * TP_FACTOR_LLT_TRY: the lifted LL^T of TP_FACTOR_LLT, remembered and new
+ * lifts (TP_LIFT_TRIES attempts whatever the last fallback), but no LDL^T:
+ * posdef = 0 and neg = -1 when the lifts do not make B definite. Without the roll lift it answered for A,
  * whose roll mode has a round-off sign, and its solves deflated that
  * near-null direction and refined (2.5 steps per eigen-solver solve, bench
  * item 5). TP_FACTOR_LDLT: simplicial LDL^T
@@ -327,9 +334,9 @@ static int roll_lift(tp_hess *H)
  * band) coordinate lifts do not converge and every attempt would be lost;
  * that one failed LL^T is the probe that notices the return to a stable
  * branch (a fallback at a definite H lets the lifts try again next time). */
-static int factor_lifted(tp_hess *H, double shift, fact_result *res, int *used)
+static int factor_lifted(tp_hess *H, double shift, int fallback, fact_result *res, int *used)
 {
-    const int tries = H->fell_back ? 1 : TP_LIFT_TRIES;
+    const int tries = fallback && H->fell_back ? 1 : TP_LIFT_TRIES;
     int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
     int nroll = rc ? 0 : roll_lift(H);
     *used = TP_FACTOR_LLT;
@@ -347,7 +354,7 @@ static int factor_lifted(tp_hess *H, double shift, fact_result *res, int *used)
         if (fm < 0) fm = res->minor;
         if (res->posdef) break;
     }
-    if (!rc && !res->posdef) {
+    if (!rc && !res->posdef && fallback) {
         tp_count("hess.ldlt_fallback", 1);
         *used = TP_FACTOR_LDLT;
         rc = fill_values(H, shift);
@@ -367,7 +374,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     H->usable = 0;
     H->mode = -1;
     int rc = TP_OK;
-    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY) {
+    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
     } else if (!isfinite(shift)) {
@@ -377,8 +384,8 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 
     fact_result res = { 0 };
     int used = mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT;
-    if (!rc && mode == TP_FACTOR_LLT) {
-        rc = factor_lifted(H, shift, &res, &used);
+    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY)) {
+        rc = factor_lifted(H, shift, mode == TP_FACTOR_LLT, &res, &used);
     } else if (!rc) {
         rc = fill_values(H, shift);
         if (!rc && mode == TP_FACTOR_LLT_ONLY) { /* the roll lift alone (header) */

@@ -28,12 +28,15 @@ enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                of any nonsingular H; simplicial LDL^T only as a last
                                resort ("hess.ldlt_fallback") */
        TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia (10-16x an LL^T) */
-       TP_FACTOR_LLT_ONLY = 2 }; /* one LLT of the sparse part with the roll lift only:
-                                    neither coordinate lifts nor LDL^T when that is not
-                                    posdef (then posdef = 0, neg = -1), the exact inertia
-                                    when it is: for callers that only need a definite
-                                    matrix, such as shifted Newton's trials and the
-                                    eigen-solver's shift */
+       TP_FACTOR_LLT_ONLY = 2, /* one LLT of the sparse part with the roll lift only:
+                                  neither coordinate lifts nor LDL^T when that is not
+                                  posdef (then posdef = 0, neg = -1), the exact inertia
+                                  when it is: for callers that only need a definite
+                                  matrix, such as shifted Newton's trials and the
+                                  eigen-solver's shift */
+       TP_FACTOR_LLT_TRY = 3 };  /* TP_FACTOR_LLT's lifted LLT, new lifts included, but no
+                                    LDL^T: posdef = 0, neg = -1 when the lifts do not
+                                    make it definite (shifted Newton's probe of H) */
 
 typedef struct tp_factor_info {
     int posdef;     /* 1 if H + shift I (restricted) is positive definite */

@@ -10,10 +10,24 @@
  *
  * Indefinite Hessians: a stable equilibrium has H positive definite on the
  * free coordinates, but the iterates on the way there need not. The
- * factorizations are Cholesky only (TP_FACTOR_LLT_ONLY, with the roll lift
- * that keeps the gauge mode's round-off sign from failing them): Newton
- * needs a definite matrix, never the inertia, so the slow LDL^T fallback is
- * skipped. With
+ * factorizations are Cholesky only (the roll lift keeps the gauge mode's
+ * round-off sign from failing them): Newton needs a definite matrix, never
+ * the inertia, so the slow LDL^T fallback is skipped. The sparse part A of
+ * a bent tube is indefinite where H is not: the load's geometric stiffness
+ * makes a rigid rotation negative in A, and the lid terms (low rank, not in
+ * A) make it up. A factorization of A + roll lift alone then fails on a
+ * definite H, and the step was shifted at every iteration, converging
+ * linearly at the rate mu / (lambda_min + mu): at p_hat 0.164 a
+ * relaxation's 500 iterations were all shifted, and on test_solve's
+ * expansion scene 331 of 336 (mu stuck at 0.008 against lambda_min 2.7e-4).
+ * So the first factorization of an iteration is a lift probe
+ * (TP_FACTOR_LLT_TRY: the lifts earlier factorizations left, and up to
+ * three more, which SMW takes back out, factor.c), which answers for H
+ * itself; once the lifts are found it costs one LL^T. On a stretch where H
+ * is indefinite the probe fails at the price of three more LL^Ts, so after a
+ * failure the next probes wait 1, 2, 4, ... 16 iterations (TP_FACTOR_LLT_ONLY
+ * meanwhile): a definite H is found at most 16 iterations late, an
+ * indefinite one costs a few percent more. With
  * TP_INDEF_SHIFT the solver factors H + mu I, raising mu tenfold from a
  * small multiple of the diagonal scale until the factorization succeeds:
  * the step is then a descent direction (Levenberg-Marquardt style). Later
@@ -35,7 +49,12 @@
  * Armijo, while no vertex moves more than a quarter of the mean edge. Near a
  * minimum the model is quadratic, E(2 dx) is about E(0) > E(dx), and the
  * first trial is rejected: quadratic convergence is kept at the price of one
- * gradient per iteration.
+ * gradient per iteration. Both the step's own decrease and each doubling's
+ * gain must exceed the energy's round-off (1e3 eps |E|): below it the
+ * comparisons are noise, and a doubling that noise accepted reflects the
+ * error through the minimum (x + 2 dx - x* = x* - x), so the force never
+ * fell: at p_hat 0.013 two relaxations ended at the iteration cap, 556 and
+ * 683 doublings, both at rms force 7.574e-9 against ftol 1e-9.
  *
  * Failure modes, all reported through st->reason: TP_MAXITER,
  * TP_LINESEARCH_FAILED (no acceptable step after 40 halvings),
@@ -91,7 +110,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime();
-    int rc = TP_OK;
+    int rc = TP_OK, wait = 0, gap = 1; /* the lift probe's back-off (header) */
     double mu_last = 0;
     double E = tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
@@ -106,8 +125,15 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_time_add("newton.assemble", tp_wtime() - ta);
         tp_factor_info fi;
         double mu = 0;
-        if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
+        const int probe = wait == 0;
+        if ((rc = tp_hess_factor(H, o->shift0, probe ? TP_FACTOR_LLT_TRY : TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
         st->nfactor++;
+        if (probe) {
+            gap = fi.posdef ? 1 : (gap < 16 ? 2 * gap : 16);
+            wait = fi.posdef ? 0 : gap;
+        } else {
+            wait--;
+        }
         if (!fi.posdef) {
             if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
             double scale = diag_scale(H, m);
@@ -160,7 +186,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             a *= 0.5;
             st->nls++;
         }
-        if (ok && armijo && o->expand && a == 1.0) {
+        if (ok && armijo && o->expand && a == 1.0 && E - Et > roundoff) {
             /* Local moves only: no vertex moves more than a quarter edge in a
              * doubled step, so the triangulation stays valid (without the
              * cap, from the straight tube with the hands at 40 degrees,
@@ -177,7 +203,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
                 double Ee = tp_model_gradient(M, xe, ge, NULL);
                 st->ngrad++;
                 double fe = tp_rms_per_vertex(ge, m->nv);
-                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et && Ee <= E + 1e-4 * ae * slope)) break;
+                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
                 double *sw = xt; xt = xe; xe = sw;
                 sw = gt; gt = ge; ge = sw;
                 a = ae; Et = Ee; ft = fe;
