@@ -8,7 +8,10 @@
  *  - a run killed past its first instability resumes to the same rows,
  *    theta_w included: its reference curvature (the instability's state)
  *    is recomputed from modes/event_01.vtu, and without that file the
- *    resume is refused (exit status 2) rather than writing other numbers.
+ *    resume is refused (exit status 2) rather than writing other numbers;
+ *  - SIGTERM during a branch switch, in the known branch's reference and in
+ *    a relaxation, stops the run there (not after the switch), and the
+ *    resume repeats the event to the rows of an uninterrupted run.
  * "The same": every column to 1e-10 relative, where energy columns are
  * relative to the total energy (a term that vanishes to round-off, such as
  * the aligned lids' E_cm ~ 1e-33, carries no digits of its own), except
@@ -141,7 +144,9 @@ static void read_tab(const char *dir, tab *t)
     fclose(f);
 }
 
-static void same_rows(const char *da, const char *db)
+/* slack (test_sigterm_in_switch): newton_iter may differ by one and
+ * theta_w_deg by 1e-9 relative */
+static void same_rows(const char *da, const char *db, int slack)
 {
     static tab a, b;
     read_tab(da, &a);
@@ -157,12 +162,18 @@ static void same_rows(const char *da, const char *db)
         for (int j = 1; j < a.ncol; j++) {
             const char *n = a.names[j];
             if (!strcmp(n, "wall_s")) continue;
+            if (slack && !strcmp(n, "newton_iter")) {
+                if (!(fabs(a.v[i][j] - b.v[i][j]) <= 1))
+                    fail_msg("row %d newton_iter: %g against %g", i, a.v[i][j], b.v[i][j]);
+                continue;
+            }
             if (!strcmp(n, "residual")) {
                 assert_true(a.v[i][j] < 1e-9 && b.v[i][j] < 1e-9);
                 continue;
             }
             double scale = !strncmp(n, "E_", 2) ? fabs(a.v[i][jE]) : fmax(fabs(a.v[i][j]), fabs(b.v[i][j]));
-            if (!(fabs(a.v[i][j] - b.v[i][j]) <= 1e-10 * scale))
+            const double rel = slack && !strcmp(n, "theta_w_deg") ? 1e-9 : 1e-10;
+            if (!(fabs(a.v[i][j] - b.v[i][j]) <= rel * scale))
                 fail_msg("row %d column %s: %.17g against %.17g", i, n, a.v[i][j], b.v[i][j]);
         }
     }
@@ -187,7 +198,7 @@ static void test_sigkill_resume(void **s)
     fclose(f);
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-b", &fl), 0);
-    same_rows("build/test-runs/resume-a", "build/test-runs/resume-b");
+    same_rows("build/test-runs/resume-a", "build/test-runs/resume-b", 0);
 }
 
 static void test_sigterm_clean(void **s)
@@ -199,7 +210,7 @@ static void test_sigterm_clean(void **s)
     assert_non_null(strstr(buf, "\"status\":\t\"interrupted\""));
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-c", &fl), 0);
-    same_rows("build/test-runs/resume-a", "build/test-runs/resume-c");
+    same_rows("build/test-runs/resume-a", "build/test-runs/resume-c", 0);
 }
 
 /* Past the first instability. A thick pressurized tube (alpha 0.03,
@@ -272,14 +283,108 @@ static void test_resume_past_onset(void **s)
     const char *sum = tu_read_file("build/test-runs/resume-onset-c/summary.json");
     assert_non_null(strstr(sum, "modes/event_01.vtu is missing"));
     assert_int_equal(tp_run_resume("build/test-runs/resume-onset-b", &fl), 0);
-    same_rows("build/test-runs/resume-onset-a", "build/test-runs/resume-onset-b");
+    same_rows("build/test-runs/resume-onset-a", "build/test-runs/resume-onset-b", 0);
+}
+
+/* The onset case with switching: the switch (about 8 s here, 4.6 s of it
+ * the known branch's reference, then two relaxations of about 1 s each)
+ * follows the event's log line. The child's log (stderr, not --quiet) is
+ * polled for a trigger line: "event 1:" comes just before the reference,
+ * the first "relax: 300 CG" inside the relaxations. */
+static const char switch_ini[] =
+    "[geometry]\nL_over_R0 = 3\n[mesh]\nedge = 0.3\n[material]\nalpha = 0.03\n[pressure]\np_hat = 0.1\n"
+    "steps = 2\n[protocol]\nscene = bend\nds0 = 2\nds_max = 2\nmax_steps = 14\n[analysis]\nnev = 1\n"
+    "event_tol = 1e-3\n";
+
+static int run_and_signal_at(const char *dir, const char *body, int sig, const char *trigger)
+{
+    const char *bin = getenv("TP_BIN");
+    if (!bin) skip();
+    char cmd[1200], ini[1200], log[1200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s' && mkdir -p build/test-runs", dir);
+    assert_int_equal(system(cmd), 0);
+    snprintf(ini, sizeof ini, "%s.ini", dir);
+    snprintf(log, sizeof log, "%s.log", dir);
+    FILE *f = fopen(ini, "w");
+    assert_non_null(f);
+    fprintf(f, "%s[output]\nstates = false\ndir = %s\n", body, dir);
+    fclose(f);
+    remove(log);
+    fflush(NULL);
+    pid_t pid = fork();
+    assert_true(pid >= 0);
+    if (pid == 0) {
+        if (!freopen(log, "w", stderr)) _exit(126);
+        execl(bin, bin, "run", ini, (char *)NULL);
+        _exit(127);
+    }
+    int st;
+    for (;;) {
+        FILE *g = fopen(log, "r");
+        int seen = 0;
+        if (g) {
+            char line[4096];
+            while (!seen && fgets(line, sizeof line, g)) seen = strstr(line, trigger) != NULL;
+            fclose(g);
+        }
+        if (seen) break;
+        if (waitpid(pid, &st, WNOHANG) == pid) fail_msg("the run in %s ended before '%s' (status %d)", dir, trigger, st);
+        usleep(20000);
+    }
+    kill(pid, sig);
+    assert_int_equal(waitpid(pid, &st, 0), pid);
+    return st;
+}
+
+/* The resumed run repeats the event row's step from the checkpoint before
+ * it. That step crosses the instability, where the factorizations need
+ * coordinate lifts; the uninterrupted run's H remembers lifts from earlier
+ * steps (factor.c), the resumed one's finds them afresh, so the corrector's
+ * last iteration is decided at the round-off floor and its count may differ
+ * by one (10 against 9 here, both residuals below ftol). The states agree
+ * to about 1e-13 (eig1 2e-13, N_z 1e-13 relative, when written); theta_w,
+ * where the hoop curvature crosses a threshold set by the event's state,
+ * amplifies that about a thousandfold (1.2e-10) and is held to 1e-9. Every
+ * other value is held to 1e-10. */
+static void test_sigterm_in_switch(void **s)
+{
+    tp_case c;
+    onset_case(&c);
+    c.switch_on = 1;
+    c.max_steps = 14;
+    assert_int_equal(tu_run_case(&c, "build/test-runs/resume-sw-a", "resume"), 0);
+    assert_non_null(strstr(tu_read_file("build/test-runs/resume-sw-a/events.json"), "\"classification\":\t\"wrinkling\""));
+    const char *dirs[] = { "build/test-runs/resume-sw-b", "build/test-runs/resume-sw-c" };
+    const char *trigger[] = { "tubepath: event 1:", "  relax: 300 CG" };
+    const char *where[] = { "tubepath: following the known branch interrupted by signal 15",
+                            "tubepath: relaxation interrupted by signal 15" };
+    for (int k = 0; k < 2; k++) {
+        int st = run_and_signal_at(dirs[k], switch_ini, SIGTERM, trigger[k]);
+        assert_true(WIFEXITED(st));
+        assert_int_equal(WEXITSTATUS(st), 128 + SIGTERM);
+        char p[1200];
+        snprintf(p, sizeof p, "%s/summary.json", dirs[k]);
+        const char *sum = tu_read_file(p);
+        assert_non_null(strstr(sum, "\"status\":\t\"interrupted\""));
+        assert_non_null(strstr(sum, "during an event's branch switching"));
+        snprintf(p, sizeof p, "%s.log", dirs[k]);
+        assert_non_null(strstr(tu_read_file(p), where[k]));
+        snprintf(p, sizeof p, "%s/events.json", dirs[k]);
+        assert_non_null(strstr(tu_read_file(p), "\"interrupted\":\ttrue"));
+        tp_run_flags fl = { 0 };
+        assert_int_equal(tp_run_resume(dirs[k], &fl), 0);
+        same_rows("build/test-runs/resume-sw-a", dirs[k], 1);
+        const char *ev = tu_read_file(p);
+        assert_null(strstr(ev, "\"interrupted\""));
+        assert_non_null(strstr(ev, "\"classification\":\t\"wrinkling\""));
+    }
 }
 
 static void test_threads(void **s)
 {
     assert_int_equal(run_here("build/test-runs/threads-1", 1), 0);
     assert_int_equal(run_here("build/test-runs/threads-2", 2), 0);
-    same_rows("build/test-runs/threads-1", "build/test-runs/threads-2");
+    same_rows("build/test-runs/threads-1", "build/test-runs/threads-2", 0);
 }
 
 int main(void)
@@ -289,6 +394,7 @@ int main(void)
         cmocka_unit_test(test_sigterm_clean),
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_resume_past_onset),
+        cmocka_unit_test(test_sigterm_in_switch),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

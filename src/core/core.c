@@ -21,6 +21,7 @@ const char *tp_reason_name(tp_reason r)
     case TP_NOT_POSDEF: return "not-positive-definite";
     case TP_LINESEARCH_FAILED: return "line-search-failed";
     case TP_STEP_TOO_SMALL: return "step-too-small";
+    case TP_INTERRUPTED: return "interrupted";
     }
     return "unknown";
 }

@@ -15,7 +15,8 @@
 #include <stdio.h>
 
 enum { TP_OK = 0, TP_ERR_NOMEM = 1, TP_ERR_INPUT = 2, TP_ERR_IO = 3,
-       TP_ERR_NUMERIC = 4, TP_ERR_INTERNAL = 5 };
+       TP_ERR_NUMERIC = 4, TP_ERR_INTERNAL = 5,
+       TP_ERR_INTERRUPTED = 6 }; /* a stop signal ended a long computation (solve.h's opts.stop) */
 
 typedef enum {
     TP_CONVERGED = 0,      /* force and step criteria met */
@@ -23,7 +24,8 @@ typedef enum {
     TP_DIVERGED,           /* residual grew / NaN met */
     TP_NOT_POSDEF,         /* Hessian indefinite and the caller asked to stop */
     TP_LINESEARCH_FAILED,  /* no acceptable step along the direction */
-    TP_STEP_TOO_SMALL      /* continuation step fell below its minimum */
+    TP_STEP_TOO_SMALL,     /* continuation step fell below its minimum */
+    TP_INTERRUPTED         /* the caller's stop flag was set (a signal) */
 } tp_reason;
 const char *tp_reason_name(tp_reason r);
 

@@ -531,6 +531,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                 const double l0 = tp_cont_lambda(c);
                 for (int k = 1; k <= 8 && !rc && !noref; k++) {
                     const double lk = l0 + (ev.lam + dl - l0) * k / 8;
+                    if (tp_stop_signal) {
+                        tp_error_set(TP_ERR_INTERRUPTED, "following the known branch interrupted by signal %d at "
+                                     "theta %.6f deg", (int)tp_stop_signal, lk / DEG);
+                        rc = TP_ERR_INTERRUPTED;
+                        break;
+                    }
                     rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, &it, &res);
                     if (!rc && !(res < b->co.ftol)) {
                         noref = "unconverged";
@@ -542,7 +548,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                 }
                 tp_factor_info fr = { .neg = -1 };
                 if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
-                if (rc) { free(xref); tp_event_clear(&ev); return rc; }
+                if (rc) {
+                    if (rc == TP_ERR_INTERRUPTED) cJSON_AddBoolToObject(e, "interrupted", 1);
+                    free(xref);
+                    tp_event_clear(&ev);
+                    return rc;
+                }
                 if (!noref) {
                     Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
                     cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
@@ -569,6 +580,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
         tp_time_add("events.switch", tp_wtime() - t0);
         free(xref);
+        if (rc == TP_ERR_INTERRUPTED) cJSON_AddBoolToObject(e, "interrupted", 1);
         if (rc) { tp_event_clear(&ev); return rc; }
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
         cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
@@ -943,6 +955,20 @@ int tp_scene_bend(tp_run *r)
             if (ev != TP_EVENT_NONE) {
                 double ls;
                 rc = handle_event(&b, c, ev, branch, &nfirst, &last_lambda, xs, &ls, &switched, &why_stop);
+                if (rc == TP_ERR_INTERRUPTED) {
+                    /* A signal during the switch (relaxations, the known
+                     * branch's reference): stop now rather than after it.
+                     * The last checkpoint is the row before the event's, so
+                     * a resume repeats the event in full; the rows and
+                     * events written since are dropped by it (checkpoint.h). */
+                    tp_log(1, "tubepath: %s\n", tp_error_msg());
+                    tp_error_clear();
+                    rc = TP_OK;
+                    why_stop = "interrupted by a signal during an event's branch switching: tubepath run --resume DIR "
+                               "repeats that event from the checkpoint before it";
+                    r->interrupted = tp_stop_signal;
+                    break;
+                }
                 if (rc) break;
                 if (switched) {
                     branch++;

@@ -12,7 +12,12 @@
  * `tubepath run --resume DIR` reads the case from DIR/case.json, the pair,
  * truncates branch.csv and events.json to what the checkpoint had seen, and
  * continues; since every computation is deterministic, the resumed rows are
- * those of an uninterrupted run.
+ * those of an uninterrupted run (to 1e-10: the coordinate lifts the Hessian
+ * remembers, factor.c, are not in the checkpoint, so a step across an
+ * instability, which needs them, rounds differently and may take one
+ * corrector iteration more or less; tests/test_resume.c). A signal during
+ * a branch switch stops it there (bend.c): the checkpoint is then the one
+ * before the event's row, and the resume repeats the event.
  *
  * Failure modes: a missing, truncated or mismatched file is TP_ERR_INPUT
  * with the file named; I/O errors TP_ERR_IO. The readers (resume_read.c,
@@ -59,7 +64,8 @@ int tp_csv_truncate(const char *path, long nrows);
  * *events is untouched on error. */
 int tp_events_read(const char *path, int nevent, void **events);
 
-/* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row. */
+/* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row, or
+ * inside a branch switch (relaxations poll it through tp_solve_opts.stop). */
 extern volatile int tp_stop_signal;
 void tp_install_signal_handlers(void);
 

@@ -19,6 +19,7 @@
  * model.
  */
 #include "run/tube_ops.h"
+#include "run/checkpoint.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -138,19 +139,31 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
     return o;
 }
 
+/* A stop signal (SIGINT, SIGTERM) during a relaxation: it can run for an
+ * hour on a fine mesh, so it stops at its next iteration and the error
+ * travels up to the bending loop, which stops the run there (bend.c). */
+static int interrupted(const char *solver, int iter)
+{
+    tp_error_set(TP_ERR_INTERRUPTED, "relaxation interrupted by signal %d after %d %s iterations", (int)tp_stop_signal,
+                 iter, solver);
+    return TP_ERR_INTERRUPTED;
+}
+
 int tp_tube_relax(void *ctx, double *x, double lam)
 {
     tube_ctx *t = ctx;
     tp_run *r = t->r;
     set_load(t, lam);
     tp_solve_opts o = { .ftol = 1e3 * r->cs.ftol, .xtol = 1e3 * r->cs.xtol, .maxiter = (int)r->cs.relax_maxiter,
-                        .indefinite = TP_INDEF_SHIFT, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 1 };
+                        .indefinite = TP_INDEF_SHIFT, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 1,
+                        .stop = &tp_stop_signal };
     tp_solve_stats st;
     double t0 = tp_wtime();
     int rc = tp_nlcg(r->model, tp_hess_fixed_vertex(r->H), x, &o, &st);
     tp_time_add("relax.nlcg", tp_wtime() - t0);
     tp_count("relax.calls", 1);
     tp_log(1, "  relax: %d CG iterations, rms force %.3e (%s)\n", st.iter, st.frms, tp_reason_name(st.reason));
+    if (!rc && st.reason == TP_INTERRUPTED) return interrupted("CG", st.iter);
     if (rc) return rc;
     /* Then minimise with shifted Newton: unlike the plain Newton polish, it
      * only accepts steps that lower the energy, so a state that CG left near
@@ -173,6 +186,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         tp_time_add("relax.newton", tp_wtime() - t0);
         tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e (%s)\n",
                st.iter, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
+        if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
         if (rc || st.reason != TP_CONVERGED || round == 4) break;
         tp_factor_info fi;
         tp_cont_ops ops = tp_tube_ops(t);

@@ -59,7 +59,7 @@
  * Failure modes, all reported through st->reason: TP_MAXITER,
  * TP_LINESEARCH_FAILED (no acceptable step after 40 halvings),
  * TP_DIVERGED (non-finite energy or force at the current iterate),
- * TP_NOT_POSDEF.
+ * TP_NOT_POSDEF, TP_INTERRUPTED (opts.stop set).
  */
 #include "solve/solve.h"
 
@@ -119,6 +119,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         double frms = tp_rms_per_vertex(g, m->nv);
         st->energy = E;
         st->frms = frms;
+        if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
         if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
         double ta = tp_wtime();
         if ((rc = tp_model_hessian(M, x, H)) != TP_OK) break;

@@ -67,6 +67,7 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
     for (int it = 0; it < o->maxiter; it++) {
         st->frms = fr;
         if (!isfinite(fr)) { st->reason = TP_DIVERGED; break; }
+        if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
         double s0 = dot(g, d, n);
         if (s0 >= 0) { /* not a descent direction: restart */
             for (int i = 0; i < n; i++) d[i] = -g[i];

@@ -21,6 +21,8 @@ typedef struct tp_solve_opts {
     int quiet;           /* no level-1 note when shifting starts (the per-iteration lines are level 2) */
     int expand;          /* steps that pass Armijo at a = 1 are tried at a = 2, 4, ..., 64 while
                             the energy keeps falling (newton.c; relaxations through a snap) */
+    const volatile int *stop; /* non-NULL: stop with TP_INTERRUPTED before an iteration once *stop
+                                 is nonzero (a signal's flag: relaxations run for up to an hour) */
 } tp_solve_opts;
 
 typedef struct tp_solve_stats {
