@@ -4,7 +4,11 @@
  *  - the strains of a pressurized tube far from the lids against linear
  *    elasticity, eps_thth = 5/6 p_hat and eps_zz = 1/6 p_hat;
  *  - the pressure scene's files alone reproduce its energy
- *    (tools/energy_from_files.py). */
+ *    (tools/energy_from_files.py);
+ *  - the convergence measure leaves the fixed vertex's reaction out;
+ *  - shifted Newton's lift probe: unshifted quadratic steps at a stable
+ *    state whose sparse part is indefinite; no doubling below round-off;
+ *  - expansion reaches plain Newton's minimum. */
 #include <string.h>
 
 #include "testrun.h"
@@ -100,6 +104,19 @@ static void test_pressurized_strains(void **s)
     tp_hess_free(&H);
     tp_model_free(&M);
     tp_mesh_free(&m);
+}
+
+/* The convergence measure (solve.h): the RMS over the free vertices, divided
+ * by nv, with the fixed vertex's force apart as its reaction. Two vertices
+ * of forces (3, 4, 0) and (0, 0, 12), the second fixed: 5 / sqrt(2) and 12. */
+static void test_rms_free(void **s)
+{
+    const double g[6] = { 3, 4, 0, 0, 0, 12 };
+    double ffix = 0;
+    assert_close(tp_rms_free(g, 2, 1, &ffix), 5 / sqrt(2.0), 1e-15);
+    assert_close(ffix, 12, 1e-15);
+    assert_close(tp_rms_free(g, 2, 0, NULL), 12 / sqrt(2.0), 1e-15);
+    assert_close(tp_rms_per_vertex(g, 2), 13 / sqrt(2.0), 1e-15);
 }
 
 /* The lift probe (newton.c): the straight tube with the hands' targets at
@@ -297,6 +314,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_newton_cg_same),
         cmocka_unit_test(test_pressurized_strains),
+        cmocka_unit_test(test_rms_free),
         cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_energy_from_files),

@@ -184,8 +184,9 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         t0 = tp_wtime();
         rc = tp_newton(r->model, r->H, x, &o, &st);
         tp_time_add("relax.newton", tp_wtime() - t0);
-        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e (%s)\n",
-               st.iter, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
+        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
+                  "fixed vertex's reaction %.2e (%s)\n",
+               st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
         if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
         if (rc || st.reason != TP_CONVERGED || round == 4) break;
         tp_factor_info fi;

@@ -76,6 +76,15 @@ double tp_rms_per_vertex(const double *g, int nv)
     return sqrt(s / nv);
 }
 
+double tp_rms_free(const double *g, int nv, int fv, double *ffix)
+{
+    double s = 0;
+    for (int i = 0; i < 3 * nv; i++) s += g[i] * g[i];
+    const double f2 = g[3 * fv] * g[3 * fv] + g[3 * fv + 1] * g[3 * fv + 1] + g[3 * fv + 2] * g[3 * fv + 2];
+    if (ffix) *ffix = sqrt(f2);
+    return sqrt(fmax(s - f2, 0.0) / nv);
+}
+
 static double dot(const double *a, const double *b, int n)
 {
     double s = 0;
@@ -116,7 +125,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     st->ngrad++;
     st->reason = TP_MAXITER;
     for (int it = 0; it < o->maxiter; it++) {
-        double frms = tp_rms_per_vertex(g, m->nv);
+        double frms = tp_rms_free(g, m->nv, fv, &st->ffix);
         st->energy = E;
         st->frms = frms;
         if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
@@ -179,7 +188,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             for (int i = 0; i < n; i++) xt[i] = x[i] + a * dx[i];
             Et = tp_model_gradient(M, xt, gt, NULL);
             st->ngrad++;
-            ft = tp_rms_per_vertex(gt, m->nv);
+            ft = tp_rms_free(gt, m->nv, fv, NULL);
             if (isfinite(Et) && isfinite(ft)) {
                 if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
                 if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
@@ -203,7 +212,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
                 for (int i = 0; i < n; i++) xe[i] = x[i] + ae * dx[i];
                 double Ee = tp_model_gradient(M, xe, ge, NULL);
                 st->ngrad++;
-                double fe = tp_rms_per_vertex(ge, m->nv);
+                double fe = tp_rms_free(ge, m->nv, fv, NULL);
                 if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
                 double *sw = xt; xt = xe; xe = sw;
                 sw = gt; gt = ge; ge = sw;
@@ -221,6 +230,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         st->xrms = a * xrms;
         st->energy = E;
         st->frms = ft;
+        st->ffix = sqrt(gt[3 * fv] * gt[3 * fv] + gt[3 * fv + 1] * gt[3 * fv + 1] + gt[3 * fv + 2] * gt[3 * fv + 2]);
         tp_count("newton.iter", 1);
         /* Both criteria on the iterate just reached: its force, and the size
          * of the correction that led to it (a force below tolerance reached

@@ -30,16 +30,15 @@ static double dot(const double *a, const double *b, int n)
     return s;
 }
 
-/* g at x + a d into gt with the fixed vertex's entries zeroed (their squared
- * norm, which the RMS force includes, goes to *ffix2); returns phi'(a). */
+/* g at x + a d into gt with the fixed vertex's entries zeroed (the RMS
+ * force is over the free vertices, solve.h); returns phi'(a). */
 static double dphi(tp_model *M, int fv, const double *x, const double *d, double a, double *xt,
-                   double *gt, int n, double *ffix2, tp_solve_stats *st)
+                   double *gt, int n, tp_solve_stats *st)
 {
     for (int i = 0; i < n; i++) xt[i] = x[i] + a * d[i];
     (void)tp_model_gradient(M, xt, gt, NULL);
     st->ngrad++;
-    *ffix2 = 0;
-    for (int c = 0; c < 3; c++) { *ffix2 += gt[3 * fv + c] * gt[3 * fv + c]; gt[3 * fv + c] = 0; }
+    for (int c = 0; c < 3; c++) gt[3 * fv + c] = 0;
     return dot(gt, d, n);
 }
 
@@ -54,7 +53,7 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
     double t0 = tp_wtime();
     (void)tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
-    double fr = tp_rms_per_vertex(g, m->nv);
+    double fr = tp_rms_free(g, m->nv, fv, NULL);
     for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
     for (int i = 0; i < n; i++) d[i] = -g[i];
     double gg = dot(g, g, n);
@@ -77,10 +76,10 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
         }
         if (s0 == 0) { st->reason = TP_CONVERGED; break; }
         /* Secant line search on phi'(a). */
-        double a0 = 0, p0 = s0, ffix2 = 0;
+        double a0 = 0, p0 = s0;
         double a1 = a_prev * slope_prev / s0;
         if (!(a1 > 0) || !isfinite(a1)) a1 = a_prev > 0 ? a_prev : 1e-6;
-        double p1 = dphi(M, fv, x, d, a1, xt, gt, n, &ffix2, st);
+        double p1 = dphi(M, fv, x, d, a1, xt, gt, n, st);
         double lo = 0, hi = INFINITY; /* bracket of the root of phi' */
         for (int ls = 0; ls < 12 && isfinite(p1) && fabs(p1) > 0.1 * fabs(s0); ls++) {
             if (p1 < 0) lo = a1; else hi = a1;
@@ -90,7 +89,7 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
             a2 = fmin(a2, isfinite(hi) ? hi : 4 * a1);
             a0 = a1; p0 = p1;
             a1 = a2;
-            p1 = dphi(M, fv, x, d, a1, xt, gt, n, &ffix2, st);
+            p1 = dphi(M, fv, x, d, a1, xt, gt, n, st);
             st->nls++;
         }
         if (!isfinite(p1)) { st->reason = TP_LINESEARCH_FAILED; break; }
@@ -105,7 +104,7 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
         memcpy(g, gt, sizeof(double) * n);
         for (int i = 0; i < n; i++) d[i] = -g[i] + beta * d[i];
         gg = ggn;
-        fr = sqrt((ggn + ffix2) / m->nv);
+        fr = sqrt(ggn / m->nv);
         a_prev = a1;
         slope_prev = s0;
         st->iter = it + 1;
@@ -113,10 +112,10 @@ int tp_nlcg(tp_model *M, int fv, double *x, const tp_solve_opts *o, tp_solve_sta
         tp_count("nlcg.iter", 1);
         if (fr < o->ftol && step < o->xtol) { st->reason = TP_CONVERGED; break; }
     }
-    /* The energy of the final iterate, and its true force (the fixed vertex
-     * included, as Newton reports it). */
+    /* The energy of the final iterate, its force and the fixed vertex's
+     * reaction (solve.h). */
     st->energy = tp_model_gradient(M, x, gt, NULL);
-    st->frms = tp_rms_per_vertex(gt, m->nv);
+    st->frms = tp_rms_free(gt, m->nv, fv, &st->ffix);
     tp_time_add("nlcg", tp_wtime() - t0);
     free(g); free(d); free(xt); free(gt);
     return TP_OK;

@@ -1,11 +1,21 @@
 /* solve.h - equilibria of the model at fixed load: Newton with CHOLMOD and
  * nonlinear conjugate gradients, stopped on the same criteria.
  *
- * Convergence (both solvers): the RMS force per vertex
- *     f_rms = sqrt( (1/nv) sum_v |dE/dx_v|^2 )        (units Y R0 internally)
+ * Convergence (both solvers): the RMS force per vertex over the free
+ * vertices
+ *     f_rms = sqrt( (1/nv) sum_{v != fixed} |dE/dx_v|^2 )   (units Y R0 internally)
  * is below ftol AND the RMS step per vertex of the last iteration is below
  * xtol (units R0). The fixed vertex of the Hessian (linalg.h) is held in
- * place by both solvers, so they solve the same reduced problem.
+ * place by both solvers, so they solve the same reduced problem, and its
+ * force is the reaction of that pin (tp_solve_stats.ffix), as in the
+ * continuation's corrector (cont.h). The energy is translation invariant,
+ * so at a true equilibrium the reaction is zero; but the roll gauge
+ * (model/gauge.c) stiffens the weakly broken roll symmetry in H, and on a
+ * state that is not mirror-symmetric the pin then holds the roll's small
+ * torque: at bend_p026's kink a relaxation reached free forces of 3e-10
+ * with a reaction of 5.6e-6, and counting the reaction (|f_fix| / sqrt(nv)
+ * = 3.5e-8 against ftol 1e-9) kept it iterating to its cap of 500, the
+ * step and the force unchanged for the last 350.
  */
 #ifndef TP_SOLVE_H
 #define TP_SOLVE_H
@@ -29,6 +39,7 @@ typedef struct tp_solve_stats {
     tp_reason reason;
     int iter;            /* iterations done */
     double energy, frms, xrms;
+    double ffix;         /* |force| on the fixed vertex: the pin's reaction (not in frms) */
     int nfactor, nshift; /* factorizations; iterations that needed a shift */
     double shift_max;    /* largest shift used (0 if none) */
     int nls;             /* line-search backtracks */
@@ -38,6 +49,9 @@ typedef struct tp_solve_stats {
 
 /* RMS force per vertex of a gradient g (3 nv). */
 double tp_rms_per_vertex(const double *g, int nv);
+/* The same over the free vertices (all but fv, still divided by nv: the
+ * convergence measure above); *ffix (may be NULL) gets |g_fv|. */
+double tp_rms_free(const double *g, int nv, int fv, double *ffix);
 
 /* Newton on the free coordinates: H dx = -g with a fresh factorization each
  * iteration, backtracking line search on the energy (Armijo), switching to
