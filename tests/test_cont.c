@@ -6,7 +6,9 @@
  *  - a supercritical pitchfork: a discrete elastica (clamped-free column of
  *    N links under an axial end load P), whose critical load has a closed
  *    form for every N and tends to pi^2 EI / (4 Lc^2) = pi^2 EI / L^2 for
- *    the pinned-pinned column of length L = 2 Lc it is half of.
+ *    the pinned-pinned column of length L = 2 Lc it is half of;
+ *  - chord Newton at fixed load reaches plain Newton's root with fewer
+ *    factorizations.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -28,6 +30,7 @@ typedef struct dense {
     double Q[64 * 64], w[64];   /* eigen-decomposition of the last H */
     double sigma;               /* eigs leaves H - sigma I factored, as shift-invert does */
     double poison_lam;          /* nonzero: the gradient is NaN within 1e-6 relative of it */
+    int nfactor;                /* factorizations so far */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -44,6 +47,7 @@ static double d_El(void *ctx, const double *x, double l) { dense *d = ctx; retur
 static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_info *fi)
 {
     dense *d = ctx;
+    d->nfactor++;
     d->H(x, l, d->Q, d->p);
     int info = LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', d->n, d->Q, d->n, d->w);
     if (info) return TP_ERR_NUMERIC;
@@ -515,6 +519,49 @@ static void test_envelope(void **s)
     tp_cont_free(&c);
 }
 
+/* Chord Newton (tp_cont_newton with chord, the switch's reference): the
+ * elastica's buckled branch at P = 1.3 P_cr followed in eight load steps of
+ * 0.5%, as bend.c follows the known branch. Each step from the last
+ * solution, with and without chord: both must converge (RMS residual below
+ * 1e-12) to the same state (their distance below 1e-9: both are within
+ * about ftol / lambda_min of the root, and the buckled branch well past
+ * P_cr is not soft), the chord version with chord steps taken and fewer
+ * factorizations (8 against 32 when written). */
+static void test_chord_newton(void **s)
+{
+    elastica el = { .N = 10, .EI = 1.0, .h = 0.1 };
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    const double P0 = 1.3 * e_Pcr(&el);
+    double xa[10], xb[10];
+    for (int i = 0; i < el.N; i++) xa[i] = 0.8 * sin(M_PI * (i + 1) / (2.0 * el.N));
+    int it;
+    double res;
+    assert_int_equal(tp_cont_newton(&ops, xa, P0, 1e-12, 1e-12, 50, 0, &it, &res), TP_OK);
+    assert_true(res < 1e-12 && fabs(xa[el.N - 1]) > 0.1); /* buckled, not the straight state */
+    memcpy(xb, xa, sizeof xa);
+    int fa = 0, fb = 0;
+    const long c0 = tp_counter_get("cont.chord_steps");
+    for (int k = 1; k <= 8; k++) {
+        const double P = P0 * (1 + 0.005 * k);
+        d.nfactor = 0;
+        assert_int_equal(tp_cont_newton(&ops, xa, P, 1e-12, 1e-12, 30, 0, &it, &res), TP_OK);
+        assert_true(res < 1e-12);
+        fa += d.nfactor;
+        d.nfactor = 0;
+        assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-12, 1e-12, 30, 1, &it, &res), TP_OK);
+        assert_true(res < 1e-12);
+        fb += d.nfactor;
+        double dist = 0;
+        for (int i = 0; i < el.N; i++) dist = fmax(dist, fabs(xa[i] - xb[i]));
+        assert_true(dist < 1e-9);
+    }
+    fprintf(stderr, "chord Newton: %d factorizations against %d, %ld chord steps\n", fb, fa,
+            tp_counter_get("cont.chord_steps") - c0);
+    assert_true(tp_counter_get("cont.chord_steps") > c0);
+    assert_true(fb < fa);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -526,6 +573,7 @@ int main(void)
         cmocka_unit_test(test_bifurcation_on_a_step),
         cmocka_unit_test(test_locate_bracket_end_is_the_step),
         cmocka_unit_test(test_envelope),
+        cmocka_unit_test(test_chord_newton),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -5,7 +5,12 @@
  * equilibrium is as valid a root as a stable one): the step is the plain
  * Newton step, halved (up to 30 times) while it does not lower the RMS
  * residual. It is the polishing step after a relaxation and the corrector's
- * fixed-load sibling.
+ * fixed-load sibling. With `chord` an iteration first tries the last
+ * factorization (of an earlier iterate) and keeps that step when it halves
+ * the residual; only otherwise is H refactored at the iterate. That is for
+ * the switch's reference on the unstable known branch (bend.c), whose
+ * factorizations fall back to the simplicial LDL^T (10-16 LL^Ts each): a
+ * chord step costs one solve and one gradient.
  *
  * Switching: the two perturbed states x* +- amp phi are relaxed at
  * lam* + dlam (past the event, where the known branch is unstable) and
@@ -28,21 +33,42 @@ static double rmsn(const double *v, int n, double nnode)
     return sqrt(s / nnode);
 }
 
-int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit,
+int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int chord,
                    int *iters, double *res)
 {
     const int n = ops->n;
     double *g = tp_malloc(sizeof(double) * n), *d = tp_malloc(sizeof(double) * n);
-    double *xt = tp_malloc(sizeof(double) * n);
-    if (!g || !d || !xt) { free(g); free(d); free(xt); return TP_ERR_NOMEM; }
+    double *xt = tp_malloc(sizeof(double) * n), *g0 = chord ? tp_malloc(sizeof(double) * n) : NULL;
+    if (!g || !d || !xt || (chord && !g0)) { free(g); free(d); free(xt); free(g0); return TP_ERR_NOMEM; }
     int rc = ops->gradient(ops->ctx, x, lam, g);
     double r = rc ? INFINITY : rmsn(g, n, ops->nnode), step = INFINITY, rprev = INFINITY;
+    int have = 0; /* a factorization exists (chord: possibly of an earlier iterate) */
     *iters = 0;
     for (int it = 0; !rc && it < maxit; it++) {
         if (r < ftol && (step < xtol || r > 0.5 * rprev)) break; /* the round-off floor: see arclength.c */
         rprev = r;
         tp_factor_info fi;
+        if (chord && have) {
+            /* A chord step on the last factorization: taken whole when it
+             * halves the residual, otherwise H is refactored here. */
+            if ((rc = ops->solve(ops->ctx, g, d)) != TP_OK) break;
+            memcpy(g0, g, sizeof(double) * n);
+            for (int i = 0; i < n; i++) xt[i] = x[i] - d[i];
+            if ((rc = ops->gradient(ops->ctx, xt, lam, g)) != TP_OK) break;
+            double rt = rmsn(g, n, ops->nnode);
+            if (isfinite(rt) && rt < 0.5 * r) {
+                step = rmsn(d, n, ops->nnode);
+                memcpy(x, xt, sizeof(double) * n);
+                r = rt;
+                *iters = it + 1;
+                tp_count("cont.newton_iter", 1);
+                tp_count("cont.chord_steps", 1);
+                continue;
+            }
+            memcpy(g, g0, sizeof(double) * n);
+        }
         if ((rc = ops->factor(ops->ctx, x, lam, 0, &fi)) != TP_OK) break;
+        have = 1;
         if ((rc = ops->solve(ops->ctx, g, d)) != TP_OK) break;
         double a = 1, rt = INFINITY;
         for (int ls = 0; ls < 30; ls++, a *= 0.5) {
@@ -63,7 +89,7 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
         tp_count("cont.newton_iter", 1);
     }
     *res = r;
-    free(g); free(d); free(xt);
+    free(g); free(d); free(xt); free(g0);
     return rc;
 }
 
@@ -89,7 +115,7 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
         int it;
         double res;
-        if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, &it, &res)) != TP_OK) break;
+        if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, 0, &it, &res)) != TP_OK) break;
         tp_count("switch.tries", 1);
         double E = ops->energy(ops->ctx, x, lam);
         for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];

@@ -537,7 +537,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                         rc = TP_ERR_INTERRUPTED;
                         break;
                     }
-                    rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, &it, &res);
+                    rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, 1, &it, &res);
                     if (!rc && !(res < b->co.ftol)) {
                         noref = "unconverged";
                         tp_run_warn(r, "event %d: following the known branch, Newton stalled at theta %.6f deg "
