@@ -21,10 +21,11 @@
  * the lid terms make up for, so shifted Newton probes with
  * TP_FACTOR_LLT_TRY: the lifted LL^T of TP_FACTOR_LLT, remembered and new
  * lifts (TP_LIFT_TRIES attempts whatever the last fallback), but no LDL^T:
- * posdef = 0 and neg = -1 when the lifts do not make B definite. Without the roll lift it answered for A,
- * whose roll mode has a round-off sign, and its solves deflated that
- * near-null direction and refined (2.5 steps per eigen-solver solve, bench
- * item 5). TP_FACTOR_LDLT: simplicial LDL^T
+ * posdef = 0 and neg = -1 when the lifts do not make B definite. (Without
+ * the roll lift TP_FACTOR_LLT_ONLY answered for A, whose roll mode has a
+ * round-off sign, and its solves deflated that near-null direction and
+ * refined: 2.5 steps per eigen-solver solve, bench item 5.)
+ * TP_FACTOR_LDLT: simplicial LDL^T
  * without pivoting; by Sylvester's law the number of negative D(j) is the
  * number of negative eigenvalues of A (10-16 times an LL^T at 2-4e4
  * vertices). TP_FACTOR_LLT: LL^T of the lifted sparse part (below), which

@@ -52,9 +52,10 @@
  * gradient per iteration. Both the step's own decrease and each doubling's
  * gain must exceed the energy's round-off (1e3 eps |E|): below it the
  * comparisons are noise, and a doubling that noise accepted reflects the
- * error through the minimum (x + 2 dx - x* = x* - x), so the force never
- * fell: at p_hat 0.013 two relaxations ended at the iteration cap, 556 and
- * 683 doublings, both at rms force 7.574e-9 against ftol 1e-9.
+ * error through the minimum (x + 2 dx - x* = x* - x), so the force cannot
+ * fall (at p_hat 0.013 two relaxations that ended at the iteration cap had
+ * taken 556 and 683 doublings; what held their force at 7.574e-9 was most
+ * likely the fixed vertex's reaction, solve.h).
  *
  * Failure modes, all reported through st->reason: TP_MAXITER,
  * TP_LINESEARCH_FAILED (no acceptable step after 40 halvings),
@@ -76,13 +77,18 @@ double tp_rms_per_vertex(const double *g, int nv)
     return sqrt(s / nv);
 }
 
+static double fixed_force(const double *g, int fv)
+{
+    return sqrt(g[3 * fv] * g[3 * fv] + g[3 * fv + 1] * g[3 * fv + 1] + g[3 * fv + 2] * g[3 * fv + 2]);
+}
+
 double tp_rms_free(const double *g, int nv, int fv, double *ffix)
 {
     double s = 0;
-    for (int i = 0; i < 3 * nv; i++) s += g[i] * g[i];
-    const double f2 = g[3 * fv] * g[3 * fv] + g[3 * fv + 1] * g[3 * fv + 1] + g[3 * fv + 2] * g[3 * fv + 2];
-    if (ffix) *ffix = sqrt(f2);
-    return sqrt(fmax(s - f2, 0.0) / nv);
+    for (int v = 0; v < nv; v++)
+        if (v != fv) s += g[3 * v] * g[3 * v] + g[3 * v + 1] * g[3 * v + 1] + g[3 * v + 2] * g[3 * v + 2];
+    if (ffix) *ffix = fixed_force(g, fv);
+    return sqrt(s / nv);
 }
 
 static double dot(const double *a, const double *b, int n)
@@ -230,7 +236,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         st->xrms = a * xrms;
         st->energy = E;
         st->frms = ft;
-        st->ffix = sqrt(gt[3 * fv] * gt[3 * fv] + gt[3 * fv + 1] * gt[3 * fv + 1] + gt[3 * fv + 2] * gt[3 * fv + 2]);
+        st->ffix = fixed_force(gt, fv);
         tp_count("newton.iter", 1);
         /* Both criteria on the iterate just reached: its force, and the size
          * of the correction that led to it (a force below tolerance reached
