@@ -286,11 +286,12 @@ static void test_resume_past_onset(void **s)
     same_rows("build/test-runs/resume-onset-a", "build/test-runs/resume-onset-b", 0);
 }
 
-/* The onset case with switching: the switch (about 8 s here, 4.6 s of it
- * the known branch's reference, then two relaxations of about 1 s each)
- * follows the event's log line. The child's log (stderr, not --quiet) is
- * polled for a trigger line: "event 1:" comes just before the reference,
- * the first "relax: 300 CG" inside the relaxations. */
+/* The onset case with switching: the switch (about 1.2 s on an idle
+ * machine: 0.25 s the known branch's reference, then two relaxations of
+ * about 0.5 s each) follows the event's log line. The child's log (stderr,
+ * not --quiet) is polled every 2 ms for a trigger line: "event 1:" comes
+ * just before the reference, the first "relax: 300 CG" inside the
+ * relaxations. */
 static const char switch_ini[] =
     "[geometry]\nL_over_R0 = 3\n[mesh]\nedge = 0.3\n[material]\nalpha = 0.03\n[pressure]\np_hat = 0.1\n"
     "steps = 2\n[protocol]\nscene = bend\nds0 = 2\nds_max = 2\nmax_steps = 14\n[analysis]\nnev = 1\n"
@@ -329,7 +330,7 @@ static int run_and_signal_at(const char *dir, const char *body, int sig, const c
         }
         if (seen) break;
         if (waitpid(pid, &st, WNOHANG) == pid) fail_msg("the run in %s ended before '%s' (status %d)", dir, trigger, st);
-        usleep(20000);
+        usleep(2000);
     }
     kill(pid, sig);
     assert_int_equal(waitpid(pid, &st, 0), pid);
