@@ -360,16 +360,22 @@ static void test_sigterm_in_switch(void **s)
     const char *where[] = { "tubepath: following the known branch interrupted by signal 15",
                             "tubepath: relaxation interrupted by signal 15" };
     for (int k = 0; k < 2; k++) {
-        int st = run_and_signal_at(dirs[k], switch_ini, SIGTERM, trigger[k]);
+        /* The reference lasts about 0.25 s: on a loaded machine the signal
+         * meant for it may land in a relaxation, so up to three tries. */
+        int st = 0, hit = 0;
+        char p[1200];
+        for (int t = 0; t < 3 && !hit; t++) {
+            st = run_and_signal_at(dirs[k], switch_ini, SIGTERM, trigger[k]);
+            snprintf(p, sizeof p, "%s.log", dirs[k]);
+            hit = strstr(tu_read_file(p), where[k]) != NULL;
+        }
+        if (!hit) fail_msg("in three runs the signal never landed where '%s' says", where[k]);
         assert_true(WIFEXITED(st));
         assert_int_equal(WEXITSTATUS(st), 128 + SIGTERM);
-        char p[1200];
         snprintf(p, sizeof p, "%s/summary.json", dirs[k]);
         const char *sum = tu_read_file(p);
         assert_non_null(strstr(sum, "\"status\":\t\"interrupted\""));
         assert_non_null(strstr(sum, "during an event's branch switching"));
-        snprintf(p, sizeof p, "%s.log", dirs[k]);
-        assert_non_null(strstr(tu_read_file(p), where[k]));
         snprintf(p, sizeof p, "%s/events.json", dirs[k]);
         assert_non_null(strstr(tu_read_file(p), "\"interrupted\":\ttrue"));
         tp_run_flags fl = { 0 };
