@@ -196,8 +196,9 @@ static void test_newton_lift_probe(void **s)
  * shifted, 1011 factorizations; 430 with expansion) was the lift probe's
  * (test_newton_lift_probe), and with the probe plain Newton takes about 37
  * iterations and 108 factorizations, expansion about 70 and 210. What it
- * saves is on a snap's flat descent (DECISIONS.md: at bend_p026's kink the
- * same 500 iterations end at rms force 3.7e-9 with it, 1.9e-8 without). At
+ * was meant to save is on a snap's flat descent (DECISIONS.md: at
+ * bend_p026's kink, 500 iterations ended at rms 3.7e-9 with it and 1.9e-8
+ * without, before the solvers' force left the pin's reaction out). At
  * 25 degrees the two end in different minima and at 40 the uncapped
  * doublings crumpled the mesh: starts that far are not what relaxations
  * see, and not tested. */
