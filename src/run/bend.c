@@ -548,12 +548,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                 }
                 tp_factor_info fr = { .neg = -1 };
                 if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
-                if (rc) {
-                    if (rc == TP_ERR_INTERRUPTED) cJSON_AddBoolToObject(e, "interrupted", 1);
-                    free(xref);
-                    tp_event_clear(&ev);
-                    return rc;
-                }
+                if (rc) { free(xref); tp_event_clear(&ev); return rc; }
                 if (!noref) {
                     Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
                     cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
@@ -580,7 +575,6 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
         tp_time_add("events.switch", tp_wtime() - t0);
         free(xref);
-        if (rc == TP_ERR_INTERRUPTED) cJSON_AddBoolToObject(e, "interrupted", 1);
         if (rc) { tp_event_clear(&ev); return rc; }
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
         cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
@@ -960,7 +954,10 @@ int tp_scene_bend(tp_run *r)
                      * branch's reference): stop now rather than after it.
                      * The last checkpoint is the row before the event's, so
                      * a resume repeats the event in full; the rows and
-                     * events written since are dropped by it (checkpoint.h). */
+                     * events written since are dropped by it (checkpoint.h).
+                     * The event being handled is the last entry. */
+                    cJSON *last = cJSON_GetArrayItem(b.events, cJSON_GetArraySize(b.events) - 1);
+                    cJSON_AddBoolToObject(last, "interrupted", 1);
                     tp_log(1, "tubepath: %s\n", tp_error_msg());
                     tp_error_clear();
                     rc = TP_OK;
