@@ -75,35 +75,44 @@ static long ckpt_rows(const char *dir)
     return s ? strtol(s + 8, NULL, 10) : -1;
 }
 
-/* Runs the case (ini: every section but [output]) in a child process, sends
- * sig once the run has written `rows` rows and a checkpoint, returns the
- * child's wait status. With `settled`, only once checkpoint.json has seen
- * every row written: the kill then falls inside a continuation step, never
- * between the writes of checkpoint.bin and checkpoint.json (a pair the
- * resume refuses; the writer does not yet keep the previous pair for
- * that). The child execs the program (TP_BIN) rather than calling the
- * library after fork(): the OpenMP runtime of a forked process is not
- * usable. */
-static int run_ini_and_signal(const char *dir, const char *body, int sig, long rows, int settled)
+/* Writes DIR.ini (body: every section but [output]) and starts the run in
+ * a child: with log NULL quiet, otherwise with its stderr in log. The child
+ * execs the program (TP_BIN) rather than calling the library after fork():
+ * the OpenMP runtime of a forked process is not usable. */
+static pid_t start_run(const char *dir, const char *body, const char *log)
 {
     const char *bin = getenv("TP_BIN");
     if (!bin) skip();
-    char cmd[1200];
+    char cmd[1200], ini[1200];
     snprintf(cmd, sizeof cmd, "rm -rf '%s' && mkdir -p build/test-runs", dir);
     assert_int_equal(system(cmd), 0);
-    char ini[1200];
     snprintf(ini, sizeof ini, "%s.ini", dir);
     FILE *f = fopen(ini, "w");
     assert_non_null(f);
     fprintf(f, "%s[output]\nstates = false\ndir = %s\n", body, dir);
     fclose(f);
+    if (log) remove(log);
     fflush(NULL);
     pid_t pid = fork();
     assert_true(pid >= 0);
     if (pid == 0) {
-        execl(bin, bin, "run", ini, "--quiet", (char *)NULL);
+        if (log && !freopen(log, "w", stderr)) _exit(126);
+        if (log) execl(bin, bin, "run", ini, (char *)NULL);
+        else execl(bin, bin, "run", ini, "--quiet", (char *)NULL);
         _exit(127);
     }
+    return pid;
+}
+
+/* Runs the case in a child (start_run), sends sig once the run has written
+ * `rows` rows and a checkpoint, returns the child's wait status. With
+ * `settled`, only once checkpoint.json has seen every row written: the kill
+ * then falls inside a continuation step, never between the writes of
+ * checkpoint.bin and checkpoint.json (a pair the resume refuses; the writer
+ * does not yet keep the previous pair for that). */
+static int run_ini_and_signal(const char *dir, const char *body, int sig, long rows, int settled)
+{
+    const pid_t pid = start_run(dir, body, NULL);
     char ck[1200];
     snprintf(ck, sizeof ck, "%s/checkpoint.json", dir);
     int st;
@@ -299,26 +308,9 @@ static const char switch_ini[] =
 
 static int run_and_signal_at(const char *dir, const char *body, int sig, const char *trigger)
 {
-    const char *bin = getenv("TP_BIN");
-    if (!bin) skip();
-    char cmd[1200], ini[1200], log[1200];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s' && mkdir -p build/test-runs", dir);
-    assert_int_equal(system(cmd), 0);
-    snprintf(ini, sizeof ini, "%s.ini", dir);
+    char log[1200];
     snprintf(log, sizeof log, "%s.log", dir);
-    FILE *f = fopen(ini, "w");
-    assert_non_null(f);
-    fprintf(f, "%s[output]\nstates = false\ndir = %s\n", body, dir);
-    fclose(f);
-    remove(log);
-    fflush(NULL);
-    pid_t pid = fork();
-    assert_true(pid >= 0);
-    if (pid == 0) {
-        if (!freopen(log, "w", stderr)) _exit(126);
-        execl(bin, bin, "run", ini, (char *)NULL);
-        _exit(127);
-    }
+    const pid_t pid = start_run(dir, body, log);
     int st;
     for (;;) {
         FILE *g = fopen(log, "r");

@@ -132,13 +132,22 @@ static void test_rms_free(void **s)
  * lambda_min 2.7e-4) and took the force only from 1e-10 to 7e-12. With
  * expansion on, no doubling may be taken at that state: its gains are
  * below the energy's round-off. */
-static void test_newton_lift_probe(void **s)
+/* The 22-degree scene of the next two tests: the straight tube (L 3 R0,
+ * edge 0.25 R0, alpha 0.02, p 0.02) with the hands' targets at 22 deg. */
+static tp_model *tilted_scene(tp_mesh **m)
 {
     tp_mesh_opts mo = { .R0 = 1, .L0 = 3, .edge = 0.25 };
-    tp_mesh *m = tp_mesh_create(&mo);
-    assert_non_null(m);
-    tp_model *M = make_model(m, 0.02, 0.02);
+    *m = tp_mesh_create(&mo);
+    assert_non_null(*m);
+    tp_model *M = make_model(*m, 0.02, 0.02);
     tp_model_params_of(M)->theta = 22 * M_PI / 180;
+    return M;
+}
+
+static void test_newton_lift_probe(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
     const int n = 3 * m->nv, fv = top_vertex(m);
     tp_hess *H = tp_hess_create(m, fv, 4);
     double *x = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
@@ -204,11 +213,8 @@ static void test_newton_lift_probe(void **s)
  * see, and not tested. */
 static void test_newton_expand(void **s)
 {
-    tp_mesh_opts mo = { .R0 = 1, .L0 = 3, .edge = 0.25 };
-    tp_mesh *m = tp_mesh_create(&mo);
-    assert_non_null(m);
-    tp_model *M = make_model(m, 0.02, 0.02);
-    tp_model_params_of(M)->theta = 22 * M_PI / 180;
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
     const int n = 3 * m->nv;
     tp_hess *H = tp_hess_create(m, top_vertex(m), 4);
     double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
