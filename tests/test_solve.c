@@ -8,7 +8,9 @@
  *  - the convergence measure leaves the fixed vertex's reaction out;
  *  - shifted Newton's lift probe: unshifted quadratic steps at a stable
  *    state whose sparse part is indefinite; no doubling below round-off;
- *  - expansion reaches plain Newton's minimum. */
+ *  - expansion reaches plain Newton's minimum;
+ *  - the natural pressure ramp's predictor: no shifted iteration, at most 3
+ *    per step, the same end as the arclength ramp. */
 #include <string.h>
 
 #include "testrun.h"
@@ -308,6 +310,43 @@ static double ramp_R(int method, const char *dir)
     return R;
 }
 
+/* The natural ramp's predictor (pressurize.c): linear theory for the first
+ * step, then extrapolation from the ramp's own states. Without it a step
+ * starts under-stretched for its pressure; on this thin tube (alpha 0.003,
+ * p_hat 0.026 in 4 steps, the production cases' ramp) every step took 4
+ * iterations, the first a step of 6.5e-3 R0 (RMS per vertex; binary of
+ * 225f9dc), and on the finer meshes of the cases the first was shifted.
+ * From the extrapolated states (steps 2-4) the first step is 1.5e-4 R0 and
+ * less, inside Newton's quadratic basin: 1e-4 -> 1e-7 -> round-off, so the
+ * force passes ftol at the second iteration and the size check (newton.c)
+ * asks at most one more. Step 1 starts from the linear closed-end response,
+ * which the short tube's lids hold back (its first step is still 2.3e-3 R0,
+ * 4 iterations allowed). The equal-step ramp ends where the arclength ramp
+ * does (test_ramp_arclength). */
+static void test_ramp_predictor(void **s)
+{
+    tp_case c;
+    tp_case_defaults(&c);
+    c.L_over_R0 = 3;
+    c.edge = 0.3;
+    c.alpha = 0.003;
+    c.p_hat = 0.026;
+    c.p_steps = 4;
+    c.eigen_on = 0;
+    c.write_states = 0;
+    tp_counters_reset(); /* the tests before shifted */
+    assert_int_equal(tu_run_case(&c, "build/test-runs/ramp-predicted", "ramp"), 0);
+    assert_int_equal(tp_counter_get("newton.shifted"), 0);
+    assert_int_equal(tp_counter_get("pressurize.predicted"), 4);
+    table t = read_csv("build/test-runs/ramp-predicted/pressure.csv");
+    assert_int_equal(t.nrow, 4);
+    for (int i = 0; i < t.nrow; i++) {
+        print_message("step %d: %g iterations\n", i + 1, at(&t, i, "iterations"));
+        assert_true(at(&t, i, "iterations") <= (i == 0 ? 4 : 3));
+    }
+    free_table(&t);
+}
+
 static void test_ramp_arclength(void **s)
 {
     double Rs = ramp_R(TP_PMETHOD_STEPS, "build/test-runs/ramp-steps");
@@ -325,6 +364,7 @@ int main(void)
         cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_energy_from_files),
+        cmocka_unit_test(test_ramp_predictor),
         cmocka_unit_test(test_ramp_arclength),
     };
     return cmocka_run_group_tests(t, NULL, NULL);

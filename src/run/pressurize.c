@@ -1,9 +1,10 @@
 /* pressurize.c - the pressure ramp scene.
  *
  * Ramps p from 0 to its target in `pressure.steps` equal steps and solves
- * each with the scene's solver, starting from the previous state (natural-
- * parameter continuation in p: the straight tube is stable all the way, so
- * the predictor is the previous state). The hands are on at theta = 0 during
+ * each with the scene's solver (natural-parameter continuation in p: the
+ * straight tube is stable all the way), starting from a predicted state:
+ * the linear closed-end response for the first step, extrapolation from the
+ * ramp's states after it (ramp_predict). The hands are on at theta = 0 during
  * the ramp when hands.protocol = during_ramp (this keeps the lids flat and
  * gives the same body state, NOTES.md section 6), off otherwise.
  *
@@ -59,7 +60,44 @@ typedef struct ramp_t {
     double *pp, *et, *ez; /* pressures and strains of the rows, for the moduli fit */
     int n;
     tp_geom_central_out *gc;
+    double *xs; /* the natural ramp's last three states: step s in slot s % 3 (step 0: x0) */
 } ramp_t;
+
+/* The natural ramp's predictor for step s at pressure p (equal steps): the
+ * state Newton starts from. Starting from the previous state, the tube is
+ * under-stretched for the higher pressure: the pressure's negative stiffness
+ * outweighs the membrane tension along the soft inextensional modes, H is
+ * indefinite at the first iteration and shifted Newton took 6-7 iterations
+ * per step (10 minutes of factorizations for the ramp at 113k vertices).
+ *  - Step 1: the linear closed-end response, eps_thth = 5/6 p_hat and
+ *    eps_zz = 1/6 p_hat (NOTES.md), as a scaling about the fixed vertex
+ *    (radially about the axis, which is along z, and axially, plus a rigid
+ *    translation: every energy term is translation-invariant, and the
+ *    solvers keep the fixed vertex where the predictor puts it, so the
+ *    equilibrium reached is the one the unpredicted ramp reaches).
+ *  - Step 2: linear extrapolation through steps 0 and 1; from step 3 on,
+ *    quadratic through the last three (the strains are smooth in p: the
+ *    ramp's rows fit a polynomial, tp_ramp_pressure). */
+static void ramp_predict(ramp_t *rp, int s, double p)
+{
+    tp_run *r = rp->r;
+    const int n = 3 * r->mesh->nv;
+    double *x = r->x;
+    const double *a = rp->xs + (size_t)((s + 2) % 3) * n; /* step s - 1 */
+    const double *b = rp->xs + (size_t)((s + 1) % 3) * n; /* step s - 2 */
+    const double *c = rp->xs + (size_t)(s % 3) * n;       /* step s - 3 */
+    if (s == 1) {
+        const int f = tp_run_fixed_vertex(r);
+        const double sc[3] = { 1 + 5.0 / 6 * p, 1 + 5.0 / 6 * p, 1 + p / 6 };
+        double xf[3] = { a[3 * f], a[3 * f + 1], a[3 * f + 2] };
+        for (int i = 0; i < n; i++) x[i] = xf[i % 3] + sc[i % 3] * (a[i] - xf[i % 3]);
+    } else if (s == 2) {
+        for (int i = 0; i < n; i++) x[i] = 2 * a[i] - b[i];
+    } else {
+        for (int i = 0; i < n; i++) x[i] = 3 * a[i] - 3 * b[i] + c[i];
+    }
+    tp_count("pressurize.predicted", 1);
+}
 
 /* One row of pressure.csv for the current state r->x at the model's p. */
 static int ramp_row(ramp_t *rp, int iters, double frms, double xrms)
@@ -150,12 +188,16 @@ int tp_ramp_pressure(tp_run *r)
     double *ez = malloc(sizeof(double) * cap);
     if (!pp || !et || !ez) { free(pp); free(et); free(ez); tp_csv_close(&csv); return TP_ERR_NOMEM; }
     tp_geom_central_out gc = { 0 };
-    ramp_t rp = { r, csv, pp, et, ez, 0, &gc };
+    ramp_t rp = { r, csv, pp, et, ez, 0, &gc, NULL };
     if (c->p_method == TP_PMETHOD_ARCLENGTH && c->pressure_on && c->solver == TP_SOLVER_NEWTON) {
         rc = ramp_arclength(&rp);
     } else {
+        const size_t nx = (size_t)3 * r->mesh->nv;
+        if (!(rp.xs = tp_malloc(sizeof(double) * 3 * nx))) rc = TP_ERR_NOMEM;
+        else memcpy(rp.xs, r->x, sizeof(double) * nx);
         for (int s = 1; s <= ns && !rc; s++) {
             par->p = c->pressure_on ? r->u.p_hat0 * s / ns : 0;
+            if (c->pressure_on) ramp_predict(&rp, s, par->p);
             tp_solve_stats st;
             rc = tp_run_solve(r, &st);
             if (!rc && st.reason != TP_CONVERGED) {
@@ -166,8 +208,10 @@ int tp_ramp_pressure(tp_run *r)
                 rc = TP_ERR_NUMERIC;
             }
             if (!rc) rc = ramp_row(&rp, st.iter, st.frms, st.xrms);
+            if (!rc) memcpy(rp.xs + (size_t)(s % 3) * 3 * r->mesh->nv, r->x, sizeof(double) * 3 * r->mesh->nv);
         }
     }
+    free(rp.xs);
     const int npts = rp.n;
     int crc = tp_csv_close(&csv);
     if (!rc) rc = crc;

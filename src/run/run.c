@@ -169,13 +169,18 @@ int tp_run_setup(tp_run *r)
     return TP_OK;
 }
 
+int tp_run_fixed_vertex(const tp_run *r)
+{
+    return r->H ? tp_hess_fixed_vertex(r->H) : pick_fixed_vertex(r->mesh);
+}
+
 int tp_run_solve(tp_run *r, tp_solve_stats *st)
 {
     tp_solve_opts o = { .ftol = r->cs.ftol, .xtol = r->cs.xtol, .maxiter = r->cs.maxiter,
                         .indefinite = r->cs.indefinite, .shift0 = TP_SHIFT_FLOOR * r->u.ks, .quiet = 0 };
     if (r->cs.solver == TP_SOLVER_CG) {
         o.maxiter = r->cs.maxiter * 1000;
-        return tp_nlcg(r->model, r->H ? tp_hess_fixed_vertex(r->H) : pick_fixed_vertex(r->mesh), r->x, &o, st);
+        return tp_nlcg(r->model, tp_run_fixed_vertex(r), r->x, &o, st);
     }
     return tp_newton(r->model, r->H, r->x, &o, st);
 }

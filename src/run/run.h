@@ -67,6 +67,7 @@ int tp_run_setup(tp_run *r);             /* mesh, units, model, Hessian, x = x0 
 void tp_run_warn(tp_run *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 int tp_run_path(const tp_run *r, const char *file, char *out, size_t n);
 int tp_run_solve(tp_run *r, tp_solve_stats *st); /* the scene's solver at the current load */
+int tp_run_fixed_vertex(const tp_run *r); /* the vertex the solvers hold in place */
 int tp_run_write_state(tp_run *r, const char *file, const double *x);
 void tp_run_free(tp_run *r);
 
