@@ -38,7 +38,8 @@
  *    Common->supernodal_switch), the fill of the other orderings, the raw
  *    supernodal LL^T time (of A + beta I with the smallest beta that makes
  *    it definite when A is not: tp_hess_factor then falls back to LDL^T)
- *    and the raw simplicial LDL^T time with the inertia of A. With --state
+ *    and the raw simplicial LDL^T time with the inertia of A, and UMFPACK's
+ *    LU of A as lu.c does it (TP_FACTOR_SOLVE's fallback). With --state
  *    reference the same at x0, p = 0 (no ramp: a cheap look at the
  *    factorizations of large meshes).
  *  - eigs: tp_eigs_smallest (k = 6, sigma = -1e-7 ks, cold and warm start)
@@ -69,6 +70,7 @@
  */
 #include <cholmod.h>
 #include <cjson/cJSON.h>
+#include <umfpack.h>
 #include <errno.h>
 #include <float.h>
 #include <math.h>
@@ -744,6 +746,53 @@ static const char *ordering_name(int o)
     }
 }
 
+/* UMFPACK's LU of the same A (both triangles), in the way lu.c factors for
+ * TP_FACTOR_SOLVE: the symmetric strategy, CHOLMOD's fill-reducing
+ * permutation `perm` as the column order, no iterative refinement. */
+static int umfpack_probe(const cholmod_sparse *A, SuiteSparse_long *perm, int reps, cJSON *o, cholmod_common *cc)
+{
+    cholmod_sparse *F = cholmod_l_copy((cholmod_sparse *)A, 0, 1, cc);
+    if (!F) return err_or(TP_ERR_NOMEM);
+    cholmod_l_sort(F, cc); /* UMFPACK wants sorted row indices */
+    const SuiteSparse_long n = (SuiteSparse_long)F->nrow;
+    double control[UMFPACK_CONTROL], info[UMFPACK_INFO];
+    umfpack_dl_defaults(control);
+    control[UMFPACK_STRATEGY] = UMFPACK_STRATEGY_SYMMETRIC;
+    control[UMFPACK_IRSTEP] = 0;
+    if (perm) control[UMFPACK_ORDERING] = UMFPACK_ORDERING_GIVEN;
+    void *sym = NULL, *num = NULL;
+    double t0 = tp_wtime();
+    SuiteSparse_long st = umfpack_dl_qsymbolic(n, n, F->p, F->i, F->x, perm, &sym, control, info);
+    const double t_sym = tp_wtime() - t0;
+    double t[MAXREP];
+    int nr = reps < 3 ? reps : 3;
+    for (int r = 0; r < nr && st >= UMFPACK_OK; r++) {
+        if (num) umfpack_dl_free_numeric(&num);
+        t0 = tp_wtime();
+        st = umfpack_dl_numeric(F->p, F->i, F->x, sym, &num, control, info);
+        t[r] = tp_wtime() - t0;
+    }
+    int rc = TP_OK;
+    if (st < UMFPACK_OK) {
+        rc = TP_ERR_INTERNAL;
+        tp_error_set(rc, "bench: umfpack failed (status %ld)", (long)st);
+    } else {
+        cJSON *lj = cJSON_AddObjectToObject(o, "umfpack_lu");
+        cJSON_AddBoolToObject(lj, "ordering_given", perm != NULL);
+        jnum(lj, "symbolic_s", t_sym);
+        jnum(lj, "factorize_s", median(t, nr));
+        jnum(lj, "nnz_LU", info[UMFPACK_LNZ] + info[UMFPACK_UNZ]);
+        jnum(lj, "gflops", info[UMFPACK_FLOPS] / median(t, nr) * 1e-9);
+        jnum(lj, "numeric_MB", info[UMFPACK_NUMERIC_SIZE] * info[UMFPACK_SIZE_OF_UNIT] / 1048576.0);
+        jnum(lj, "peak_MB", info[UMFPACK_PEAK_MEMORY] * info[UMFPACK_SIZE_OF_UNIT] / 1048576.0);
+        cJSON_AddBoolToObject(lj, "singular", st == UMFPACK_WARNING_singular_matrix);
+    }
+    if (num) umfpack_dl_free_numeric(&num);
+    if (sym) umfpack_dl_free_symbolic(&sym);
+    cholmod_l_free_sparse(&F, cc);
+    return rc;
+}
+
 /* Analyses and factors the mirror of A with CHOLMOD directly; fills o with
  * what CHOLMOD decided and how long its numeric factorizations take. */
 static int cholmod_probe(scene *s, int reps, cJSON *o, double *t_raw_llt)
@@ -864,6 +913,12 @@ static int cholmod_probe(scene *s, int reps, cJSON *o, double *t_raw_llt)
             if (path == 0 && (ok || attempt == 0)) *t_raw_llt = median(t, nr);
             if (path != 0 || ok) break;
             beta[0] = beta[0] == 0 ? 1e-10 : 100 * beta[0];
+        }
+        if (path == 0 && !rc) { /* the LU beside them, in tp_hess's permutation */
+            SuiteSparse_long *perm = L->Perm ? malloc(sizeof *perm * L->n) : NULL;
+            if (perm) memcpy(perm, L->Perm, sizeof *perm * L->n);
+            rc = umfpack_probe(A, perm, reps, o, &cc);
+            free(perm);
         }
         cholmod_l_free_factor(&L, &cc);
     }

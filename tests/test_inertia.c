@@ -29,6 +29,7 @@
  * lifts are then the only SMW columns): exact counts and solves whether the
  * lifts suffice or LDL^T takes over, at most 3 lifts per factorization, and
  * LDL^T where no handful of lifts can do (m = 30).
+ * TP_FACTOR_SOLVE: there the LU instead (no count), the same solves.
  */
 #include "testutil.h"
 
@@ -242,8 +243,12 @@ static int check_factor(scene *sc, double shift, int mode)
     assert_true(lo > 1e-6 * scale); /* the count is sharp */
     tp_factor_info fi;
     assert_int_equal(tp_hess_factor(sc->H, shift, mode, &fi), TP_OK);
-    assert_int_equal(fi.neg, ref);
-    assert_int_equal(fi.posdef, ref == 0);
+    if (mode == TP_FACTOR_SOLVE && fi.neg < 0) { /* the LU: no count */
+        assert_int_equal(fi.posdef, 0);
+    } else {
+        assert_int_equal(fi.neg, ref);
+        assert_int_equal(fi.posdef, ref == 0);
+    }
     double x[N3];
     assert_int_equal(tp_hess_solve(sc->H, sc->b, x), TP_OK);
     /* ||F x - b|| / ||b|| against what the solve guarantees: a residual
@@ -349,11 +354,54 @@ static void test_random_negative(void **state)
     scene_free(&sc);
 }
 
+/* TP_FACTOR_SOLVE (factor.c, lu.c): where the lifts cannot make the sparse
+ * part definite, UMFPACK's LU instead of the LDL^T, with no count (neg -1)
+ * and the solve to check_factor's residual bound (the LU with partial
+ * pivoting is backward stable like the completed LL^T). Both scenes: the
+ * random matrix with 30 negative modes and no low-rank term, and the
+ * stiffness-like one with 20 of its smooth global modes below zero (19 in
+ * H: the gauge term lifts the roll, mode 0) beside
+ * the gauge and lid-like terms (the LU then factors A plus the roll lift,
+ * and SMW takes out both terms and the lift). Where the lifts do succeed
+ * (one negative mode) the mode is TP_FACTOR_LLT's, count included. After an
+ * LU, TP_FACTOR_LLT still counts exactly (it falls back to LDL^T). */
+static void test_solve_mode_lu(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 2; k++) {
+        strip s;
+        scene sc;
+        scene_init(&sc, &s, 0, 0.05, k == 0 ? 1.0 : 0.02);
+        const int m = k == 0 ? 30 : 20;
+        if (k == 0) fill_blocks(sc.H, sc.seed, sc.noise);
+        else scene_fill(&sc);
+        long lu = tp_counter_get("hess.lu_fallback"), ld = tp_counter_get("hess.ldlt_fallback");
+        if (k == 1) { /* two below zero (one in H): the lifts suffice, the count comes free */
+            const double sh2 = -0.5 * (sc.w0[1] + sc.w0[2]);
+            assert_true(check_factor(&sc, sh2, TP_FACTOR_SOLVE) >= 1);
+            assert_int_equal(tp_counter_get("hess.lu_fallback"), lu);
+        }
+        const double shift = -0.5 * (sc.w0[m - 1] + sc.w0[m]);
+        const int ref = check_factor(&sc, shift, TP_FACTOR_SOLVE); /* the dense count */
+        assert_true(ref >= m - 1); /* the gauge term lifts at most one */
+        assert_int_equal(tp_counter_get("hess.lu_fallback"), lu + 1);
+        assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld);
+        tp_factor_info fi;
+        assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_SOLVE, &fi), TP_OK);
+        assert_int_equal(fi.neg, -1);
+        assert_true(fi.nnzL > 0);
+        assert_int_equal(check_factor(&sc, shift, TP_FACTOR_LLT), ref); /* LDL^T counts */
+        assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld + 1);
+        scene_free(&sc);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_roll_both_signs),
         cmocka_unit_test(test_random_negative),
+        cmocka_unit_test(test_solve_mode_lu),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

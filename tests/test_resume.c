@@ -154,7 +154,7 @@ static void read_tab(const char *dir, tab *t)
 }
 
 /* slack (test_sigterm_in_switch): newton_iter may differ by one and
- * theta_w_deg by 1e-9 relative */
+ * theta_w_deg by 1e-8 relative */
 static void same_rows(const char *da, const char *db, int slack)
 {
     static tab a, b;
@@ -181,7 +181,7 @@ static void same_rows(const char *da, const char *db, int slack)
                 continue;
             }
             double scale = !strncmp(n, "E_", 2) ? fabs(a.v[i][jE]) : fmax(fabs(a.v[i][j]), fabs(b.v[i][j]));
-            const double rel = slack && !strcmp(n, "theta_w_deg") ? 1e-9 : 1e-10;
+            const double rel = slack && !strcmp(n, "theta_w_deg") ? 1e-8 : 1e-10;
             if (!(fabs(a.v[i][j] - b.v[i][j]) <= rel * scale))
                 fail_msg("row %d column %s: %.17g against %.17g", i, n, a.v[i][j], b.v[i][j]);
         }
@@ -336,9 +336,13 @@ static int run_and_signal_at(const char *dir, const char *body, int sig, const c
  * last iteration is decided at the round-off floor and its count may differ
  * by one (10 against 9 here, both residuals below ftol). The states agree
  * to about 1e-13 (eig1 2e-13, N_z 1e-13 relative, when written); theta_w,
- * where the hoop curvature crosses a threshold set by the event's state,
- * amplifies that about a thousandfold (1.2e-10) and is held to 1e-9. Every
- * other value is held to 1e-10. */
+ * the vertex of a parabola through the hoop-curvature profile's three
+ * highest bins (curvature.c), amplifies the profile's differences by the
+ * peak's height over its second difference: 1.2e-10 when written, 2.7e-9
+ * at row 13 once the switch's reference and correctors solved with the LU
+ * (the same state to 7e-14 in N_z); the uninterrupted run itself moved
+ * 2.2e-9 at that row between the two binaries. theta_w is held to 1e-8.
+ * Every other value is held to 1e-10. */
 static void test_sigterm_in_switch(void **s)
 {
     tp_case c;

@@ -33,6 +33,10 @@
  * LDL^T only when TP_LIFT_TRIES LL^T attempts do not make it definite
  * ("hess.ldlt_fallback"). The supernodal and the simplicial factor each
  * have their own cholmod_factor, analysed on first use only.
+ * TP_FACTOR_SOLVE: TP_FACTOR_LLT for callers that need only the solves
+ * (the corrector, the switch's reference): where the lifts fail, UMFPACK's
+ * LU of A plus the roll lift (lu.c, "hess.lu_fallback") instead of the
+ * LDL^T, its inertia unknown (neg = -1).
  *
  * Low-rank terms. With W = A^-1 U and S = C^-1 + U^T W (smw.c),
  *   neg(A + U C U^T) = neg(A) + pos(S) - r                      (Haynsworth)
@@ -323,9 +327,30 @@ static int roll_lift(tp_hess *H)
     return 1;
 }
 
+enum { FB_NONE, FB_LDLT, FB_LU }; /* what factor_lifted does where the lifts fail */
+
+/* At most one factor holds values at a time: at 1e5 vertices the LL^T's,
+ * the LDL^T's and the LU's are about 1, 1 and 2 GB. A factorization starts
+ * by freeing the LDL^T's and the LU's (the last factorization is void from
+ * then on), and a fallback frees the failed LL^T's first. A CHOLMOD factor
+ * goes back to its symbolic analysis (refactoring reallocates the values),
+ * the LU keeps its symbolic object. keep: the L[] index whose values stay,
+ * or -1. */
+static void release_values(tp_hess *H, int keep)
+{
+    for (int m = 0; m < 2; m++) {
+        cholmod_factor *L = H->L[m];
+        if (m == keep || !L || L->xtype == CHOLMOD_PATTERN) continue;
+        cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
+    }
+    tph_lu_release(H);
+}
+
 /* LL^T of B = A + K (the roll lift, then the remembered coordinate lifts).
  * TP_FACTOR_LLT: lifting the failing coordinate and refactoring (at most
- * TP_LIFT_TRIES attempts in all), then LDL^T of A itself. The coordinate
+ * TP_LIFT_TRIES attempts in all), then LDL^T of A itself (fb = FB_LDLT), or
+ * the LU of A plus the roll lift (FB_LU, TP_FACTOR_SOLVE: pinning the roll
+ * keeps B regular). The coordinate
  * lifts stay remembered after a fallback: the next factorization starts
  * with them and adds the rest (approaching an instability, where A's soft
  * modes dip below 0 one after the other, the lifts of two or three
@@ -335,9 +360,9 @@ static int roll_lift(tp_hess *H)
  * band) coordinate lifts do not converge and every attempt would be lost;
  * that one failed LL^T is the probe that notices the return to a stable
  * branch (a fallback at a definite H lets the lifts try again next time). */
-static int factor_lifted(tp_hess *H, double shift, int fallback, fact_result *res, int *used)
+static int factor_lifted(tp_hess *H, double shift, int fb, fact_result *res, int *used)
 {
-    const int tries = fallback && H->fell_back ? 1 : TP_LIFT_TRIES;
+    const int tries = fb != FB_NONE && H->fell_back ? 1 : TP_LIFT_TRIES;
     int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
     int nroll = rc ? 0 : roll_lift(H);
     *used = TP_FACTOR_LLT;
@@ -355,11 +380,24 @@ static int factor_lifted(tp_hess *H, double shift, int fallback, fact_result *re
         if (fm < 0) fm = res->minor;
         if (res->posdef) break;
     }
-    if (!rc && !res->posdef && fallback) {
+    if (!rc && !res->posdef && fb != FB_NONE) release_values(H, -1);
+    if (!rc && !res->posdef && fb == FB_LDLT) {
         tp_count("hess.ldlt_fallback", 1);
         *used = TP_FACTOR_LDLT;
         rc = fill_values(H, shift);
         if (!rc) rc = factor_A(H, TP_FACTOR_LDLT, res);
+    } else if (!rc && !res->posdef && fb == FB_LU) {
+        tp_count("hess.lu_fallback", 1);
+        *used = TPH_MODE_LU;
+        rc = fill_values(H, shift);
+        int nr = rc ? 0 : roll_lift(H);
+        if (!rc) {
+            apply_lifts(H, nr);
+            H->roll_act = nr;
+            rc = tph_lu_factor(H, &res->ok);
+        }
+        res->posdef = 0;
+        res->neg = -1;
     } else if (!rc && H->nlift > 0) {
         tp_count("hess.lifted", 1);
     }
@@ -374,8 +412,10 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     tp_factor_info fi = { 0, -1, 0, H->n };
     H->usable = 0;
     H->mode = -1;
+    release_values(H, mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT);
     int rc = TP_OK;
-    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY) {
+    if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY &&
+        mode != TP_FACTOR_SOLVE) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
     } else if (!isfinite(shift)) {
@@ -385,8 +425,9 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 
     fact_result res = { 0 };
     int used = mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT;
-    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY)) {
-        rc = factor_lifted(H, shift, mode == TP_FACTOR_LLT, &res, &used);
+    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY || mode == TP_FACTOR_SOLVE)) {
+        const int fb = mode == TP_FACTOR_LLT ? FB_LDLT : mode == TP_FACTOR_SOLVE ? FB_LU : FB_NONE;
+        rc = factor_lifted(H, shift, fb, &res, &used);
     } else if (!rc) {
         rc = fill_values(H, shift);
         if (!rc && mode == TP_FACTOR_LLT_ONLY) { /* the roll lift alone (header) */
@@ -397,7 +438,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
         if (!rc) rc = factor_A(H, used, &res);
     }
     if (!rc) {
-        fi.nnzL = (long)H->lnz[used];
+        fi.nnzL = (long)(used == TPH_MODE_LU ? H->lu_nnz : H->lnz[used]);
         fi.minor = res.minor;
         H->mode = used;
         if (!res.ok) {
@@ -412,8 +453,9 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
             int posS = 0, zeroS = 0;
             rc = tph_smw_setup(H, &posS, &zeroS);
             if (!rc) {
-                /* Haynsworth: pos(D) = rank, the lifts' -k being negative */
-                fi.neg = res.neg + posS - H->rank;
+                /* Haynsworth: pos(D) = rank, the lifts' -k being negative
+                 * (an LU's neg(B) is unknown, so is H's) */
+                fi.neg = res.neg < 0 ? -1 : res.neg + posS - H->rank;
                 fi.posdef = fi.neg == 0 && zeroS == 0;
                 H->usable = zeroS == 0;
                 if (fi.posdef) fi.minor = H->n;

@@ -261,6 +261,7 @@ void tp_hess_free(tp_hess **Hp)
     tp_hess *H = *Hp;
     cholmod_l_free_sparse(&H->A, &H->cc);
     for (int m = 0; m < 2; m++) cholmod_l_free_factor(&H->L[m], &H->cc);
+    tph_lu_free(H);
     cholmod_l_free_dense(&H->X1, &H->cc);
     cholmod_l_free_dense(&H->Y1, &H->cc);
     cholmod_l_free_dense(&H->E1, &H->cc);

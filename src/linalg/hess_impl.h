@@ -7,6 +7,8 @@
  *             terms' store, the full-coordinate product, MatrixMarket;
  *   factor.c  A's values, the CHOLMOD factorizations, the lifted LL^T and
  *             the inertia by Haynsworth's additivity;
+ *   lu.c      UMFPACK's LU of the lifted sparse part, where a solve needs
+ *             no inertia and the lifted LL^T fails (TP_FACTOR_SOLVE);
  *   smw.c     the low-rank columns (the model's terms and the lifts) by
  *             Sherman-Morrison-Woodbury: capacitance, deflation of A's
  *             near-null space, the solve and its residual refinement.
@@ -29,6 +31,7 @@
 #include <cholmod.h>
 
 #define TP_LIFT_MAX 8   /* coordinate lifts remembered: a few negative modes */
+#define TPH_MODE_LU 2   /* H->mode of an LU (lu.c): not an index of L[] */
 
 /* One term k w w^T of K: w a unit vector on the three free coordinates
  * base, base + 1, base + 2 of one vertex (its diagonal block: in the
@@ -63,8 +66,16 @@ struct tp_hess {
     double lnz[2];
     int lnz_reported;
 
+    /* the LU (lu.c): the full CSC of B (pattern built once, map to A's
+     * values), UMFPACK's symbolic (once) and numeric objects, nnz(L + U) */
+    SuiteSparse_long *lu_p, *lu_i;
+    long *lu_src;
+    double *lu_x, lu_nnz;
+    void *lu_sym, *lu_num;
+
     /* the last factorization */
-    int mode;               /* factor holding A's factorization, -1 none */
+    int mode;               /* factor holding A's factorization (L[] index, or
+                               TPH_MODE_LU), -1 none */
     int usable;             /* solves allowed */
     /* SMW data: r = r0 low-rank terms + ns deflated near-null vectors of A */
     int r0, ns, r;
@@ -87,5 +98,11 @@ static inline int tph_free_index(const tp_hess *H, int v) { return v - (v > H->f
  * of S (*posS, *zeroS: for Haynsworth) and, unless S is singular, the SMW
  * data, deflated when A is nearly singular along U. */
 int tph_smw_setup(tp_hess *H, int *posS, int *zeroS);
+
+/* lu.c */
+int tph_lu_factor(tp_hess *H, int *ok); /* of H->A as filled; *ok = 0: singular */
+int tph_lu_solve(tp_hess *H, const double *b, int ncol, double *x);
+void tph_lu_release(tp_hess *H); /* frees the numeric factor only */
+void tph_lu_free(tp_hess *H);
 
 #endif

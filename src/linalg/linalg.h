@@ -34,9 +34,14 @@ enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                   when it is: for callers that only need a definite
                                   matrix, such as shifted Newton's trials and the
                                   eigen-solver's shift */
-       TP_FACTOR_LLT_TRY = 3 };  /* TP_FACTOR_LLT's lifted LLT, new lifts included, but no
+       TP_FACTOR_LLT_TRY = 3,    /* TP_FACTOR_LLT's lifted LLT, new lifts included, but no
                                     LDL^T: posdef = 0, neg = -1 when the lifts do not
                                     make it definite (shifted Newton's probe of H) */
+       TP_FACTOR_SOLVE = 4 };    /* TP_FACTOR_LLT where the inertia is not needed: where the
+                                    lifts do not make the sparse part definite, UMFPACK's
+                                    LU instead of the LDL^T (lu.c, "hess.lu_fallback");
+                                    then neg = -1, posdef = 0, and the factorization is
+                                    usable for solves unless H is singular */
 
 typedef struct tp_factor_info {
     int posdef;     /* 1 if H + shift I (restricted) is positive definite */
