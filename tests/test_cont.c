@@ -8,7 +8,9 @@
  *    form for every N and tends to pi^2 EI / (4 Lc^2) = pi^2 EI / L^2 for
  *    the pinned-pinned column of length L = 2 Lc it is half of;
  *  - chord Newton at fixed load reaches plain Newton's root with fewer
- *    factorizations.
+ *    factorizations;
+ *  - a stop flag interrupts a step and a location without changing the
+ *    accepted point.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -496,6 +498,59 @@ static void test_locate_bracket_end_is_the_step(void **s)
     tp_cont_free(&c);
 }
 
+/* opts.stop (cont.h): a step that finds the flag set returns
+ * TP_ERR_INTERRUPTED and leaves the accepted point as it was, and so does a
+ * location; cleared, the same calls give what an uninterrupted
+ * continuation gives, to the bit (in one process the arithmetic is the
+ * same), and the location still finds the closed-form critical load. */
+static void test_stop_flag(void **s)
+{
+    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    volatile int flag = 0;
+    tp_cont_opts os = o;
+    os.stop = &flag;
+    double x0[40] = { 0 }, xa[40];
+    tp_cont *c = tp_cont_create(&ops, &os, x0, 0.5), *u = tp_cont_create(&ops, &o, x0, 0.5);
+    assert_non_null(c);
+    assert_non_null(u);
+    tp_cont_point pt, pu;
+    tp_reason why;
+    int ev = 0, evu = 0, found = 0;
+    for (int k = 0; k < 100 && !found; k++) {
+        const double lam0 = tp_cont_lambda(c);
+        memcpy(xa, tp_cont_x(c), sizeof xa);
+        flag = 15;
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_ERR_INTERRUPTED);
+        tp_error_clear();
+        assert_true(tp_cont_lambda(c) == lam0);
+        assert_memory_equal(tp_cont_x(c), xa, sizeof xa);
+        flag = 0;
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(tp_cont_step(u, &pu, &evu, &why), TP_OK);
+        assert_true(pt.lam == pu.lam);
+        assert_int_equal(ev, evu);
+        if (ev == TP_EVENT_BIFURCATION) {
+            tp_event e;
+            flag = 15;
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_ERR_INTERRUPTED);
+            tp_error_clear();
+            flag = 0;
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
+            assert_true(e.located);
+            assert_rel(e.lam, e_Pcr(&el), 1e-8);
+            tp_event_clear(&e);
+            found = 1;
+        }
+    }
+    assert_true(found);
+    tp_cont_free(&c);
+    tp_cont_free(&u);
+}
+
 /* dE/dlambda at fixed x along a branch equals the total derivative of the
  * equilibrium energy E*(lambda) (envelope theorem): checked on the stable
  * side of the fold system, u = sqrt(l - 1), where dE* / dl = -u. */
@@ -574,6 +629,7 @@ int main(void)
         cmocka_unit_test(test_locate_bracket_end_is_the_step),
         cmocka_unit_test(test_envelope),
         cmocka_unit_test(test_chord_newton),
+        cmocka_unit_test(test_stop_flag),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -2,16 +2,18 @@
  *  - a bending run killed with SIGKILL after a few rows and resumed with
  *    tp_run_resume gives the rows of an uninterrupted run, also when the
  *    checkpoint slot its .json does not name holds a half-written state;
- *  - SIGTERM stops a run cleanly after a checkpoint (status "interrupted",
- *    exit status 128 + 15), and it resumes to the same rows;
+ *  - SIGTERM stops a run cleanly, inside a continuation step or after a
+ *    checkpoint (status "interrupted", exit status 128 + 15), and it
+ *    resumes to the same rows;
  *  - the same run with 1 and 2 OpenMP threads gives the same rows;
  *  - a run killed past its first instability resumes to the same rows,
  *    theta_w included: its reference curvature (the instability's state)
  *    is recomputed from modes/event_01.vtu, and without that file the
  *    resume is refused (exit status 2) rather than writing other numbers;
  *  - SIGTERM during a branch switch, in the known branch's reference and in
- *    a relaxation, stops the run there (not after the switch), and the
- *    resume repeats the event to the rows of an uninterrupted run.
+ *    a relaxation, and during an event's location stops the run there (not
+ *    after the event), and the resume repeats the event to the rows of an
+ *    uninterrupted run.
  * "The same": every column to 1e-10 relative, where energy columns are
  * relative to the total energy (a term that vanishes to round-off, such as
  * the aligned lids' E_cm ~ 1e-33, carries no digits of its own), except
@@ -210,6 +212,12 @@ static void test_sigkill_resume(void **s)
     same_rows("build/test-runs/resume-a", "build/test-runs/resume-b", 0);
 }
 
+/* SIGTERM as soon as the third row is in branch.csv: it lands in the
+ * row's checkpoint writes or in the next step; the run stops after that
+ * checkpoint or inside the step (at a corrector iteration, cont.h; the
+ * step's describe is not polled, so then after the step's checkpoint), and
+ * either way resumes to the same rows. test_cont's test_stop_flag checks
+ * that an interrupted step leaves the accepted point as it was. */
 static void test_sigterm_clean(void **s)
 {
     int st = run_and_signal("build/test-runs/resume-c", SIGTERM, 3);
@@ -383,6 +391,42 @@ static void test_sigterm_in_switch(void **s)
     }
 }
 
+/* A signal during the event's location (polled before each evaluation,
+ * events.c): the run stops there, before the event is recorded, and the
+ * resume locates it again from the checkpoint before the detecting step.
+ * The trigger is the log line that opens the location; its evaluations
+ * last about 0.1 s each here, so the signal lands in it, and the test
+ * fails rather than pass unexercised if three runs all miss. The rows then
+ * match the uninterrupted run's with test_sigterm_in_switch's slack (the
+ * detecting step is repeated). */
+static void test_sigterm_in_location(void **s)
+{
+    tp_case c;
+    onset_case(&c);
+    assert_int_equal(tu_run_case(&c, "build/test-runs/resume-loc-a", "resume"), 0);
+    const char *dir = "build/test-runs/resume-loc-b";
+    char p[1200];
+    int st = 0, hit = 0;
+    for (int t = 0; t < 3 && !hit; t++) {
+        st = run_and_signal_at(dir, onset_ini, SIGTERM, "tubepath: locating the bifurcation");
+        snprintf(p, sizeof p, "%s.log", dir);
+        hit = strstr(tu_read_file(p), "tubepath: event location interrupted by signal 15") != NULL;
+    }
+    if (!hit) fail_msg("in three runs the signal never landed in the location");
+    assert_true(WIFEXITED(st));
+    assert_int_equal(WEXITSTATUS(st), 128 + SIGTERM);
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    assert_non_null(strstr(tu_read_file(p), "during an event's location"));
+    snprintf(p, sizeof p, "%s/events.json", dir);
+    const char *ev = tu_read_file(p);
+    assert_null(strstr(ev, "\"interrupted\""));
+    assert_null(strstr(ev, "\"first_instability\""));
+    tp_run_flags fl = { 0 };
+    assert_int_equal(tp_run_resume(dir, &fl), 0);
+    same_rows("build/test-runs/resume-loc-a", dir, 1);
+    assert_non_null(strstr(tu_read_file(p), "\"first_instability\":\ttrue"));
+}
+
 static void test_threads(void **s)
 {
     assert_int_equal(run_here("build/test-runs/threads-1", 1), 0);
@@ -398,6 +442,7 @@ int main(void)
         cmocka_unit_test(test_threads),
         cmocka_unit_test(test_resume_past_onset),
         cmocka_unit_test(test_sigterm_in_switch),
+        cmocka_unit_test(test_sigterm_in_location),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -127,6 +127,11 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     *ok = 0;
     *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
+        if (c->o.stop && *c->o.stop) {
+            tp_error_set(TP_ERR_INTERRUPTED, "continuation interrupted by signal %d in a corrector at lambda %.10g",
+                         (int)*c->o.stop, l);
+            return TP_ERR_INTERRUPTED;
+        }
         int rc = c->ops.gradient(c->ops.ctx, x, l, g);
         if (rc) return rc;
         double r = tpc_rms(c, g);

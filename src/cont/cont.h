@@ -99,6 +99,9 @@ typedef struct tp_cont_opts {
     double event_tol;         /* relative tolerance on lambda at an event */
     int nev;                  /* eigenvalues per point (0: inertia only) */
     int direction;            /* +1: lambda increases at the start, -1 decreases */
+    const volatile int *stop; /* non-NULL: a corrector iteration or a location's evaluation
+                                 that finds *stop set returns TP_ERR_INTERRUPTED (the
+                                 accepted point stays the last one) */
 } tp_cont_opts;
 
 enum { TP_EVENT_NONE = 0, TP_EVENT_BIFURCATION = 1, TP_EVENT_FOLD = 2 };

@@ -16,7 +16,8 @@
  *
  * Failure modes: a corrector failure inside the bracket stops the location
  * with the bracket found so far (ev->located = 0; ev->iterations and
- * lam_bracket say how far it got); errors are returned.
+ * lam_bracket say how far it got); errors are returned, among them
+ * TP_ERR_INTERRUPTED when opts.stop is set before an evaluation.
  */
 #include "cont/cont_internal.h"
 
@@ -148,6 +149,12 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
     const int continuous = kind == TP_EVENT_FOLD || c->ops.eigs != NULL; /* else f is a sign */
     int side = 0, it;
     for (it = 0; it < 60 && lo.ok && hi.ok; it++) {
+        if (c->o.stop && *c->o.stop) {
+            tp_error_set(TP_ERR_INTERRUPTED, "event location interrupted by signal %d after %d evaluations "
+                         "(bracket lambda %.10g to %.10g)", (int)*c->o.stop, it + 2, lo.lam, hi.lam);
+            rc = TP_ERR_INTERRUPTED;
+            goto out;
+        }
         if (fabs(hi.lam - lo.lam) <= c->o.event_tol * fmax(fabs(hi.lam), 1e-8) && it > 0) {
             ev->located = 1;
             break;

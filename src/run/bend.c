@@ -408,12 +408,14 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     const int n = 3 * r->mesh->nv;
     *switched = 0;
     tp_event ev;
+    if (tp_log_level == 1 && isatty(STDERR_FILENO)) fputc('\n', stderr); /* end the progress line */
+    tp_log(1, "tubepath: locating the %s detected at theta %.6f deg\n",
+           kind == TP_EVENT_FOLD ? "fold" : "bifurcation", tp_cont_lambda(c) / DEG);
     double t0 = tp_wtime();
     int rc = tp_cont_locate(c, kind, &ev);
     tp_time_add("events.locate", tp_wtime() - t0);
     if (rc) return rc;
     const int id = ++b->nevent;
-    if (tp_log_level == 1 && isatty(STDERR_FILENO)) fputc('\n', stderr); /* end the progress line */
     tp_model_params_of(r->model)->theta = ev.lam;
     obs o;
     const int had_ref = b->have_ref;
@@ -832,7 +834,7 @@ int tp_scene_bend(tp_run *r)
                            .ds_max = cs->ds_max * DEG * M_SQRT2, .lam_min = -10 * DEG,
                            .lam_max = cs->theta_max_deg * DEG, .corr_maxit = 15, .corr_target = 6,
                            .ftol = cs->ftol, .xtol = cs->xtol, .max_angle = 0.3, .event_tol = cs->event_tol,
-                           .nev = b.nev, .direction = 1 };
+                           .nev = b.nev, .direction = 1, .stop = &tp_stop_signal };
     cJSON *res = saved ? cJSON_DetachItemFromObject(saved, "results") : NULL;
     if (res) cJSON_AddItemToObject(r->summary, "results", res);
     else res = cJSON_AddObjectToObject(r->summary, "results");
@@ -934,6 +936,18 @@ int tp_scene_bend(tp_run *r)
             double t0 = tp_wtime();
             rc = tp_cont_step(c, &pt, &ev, &why);
             tp_time_add("cont.step", tp_wtime() - t0);
+            if (rc == TP_ERR_INTERRUPTED) {
+                /* A signal inside a step (a step costs a minute at 1e5
+                 * vertices): stop there. The last checkpoint is the last
+                 * accepted row's, from which a resume repeats the step. */
+                tp_log(1, "tubepath: %s\n", tp_error_msg());
+                tp_error_clear();
+                rc = TP_OK;
+                why_stop = "interrupted by a signal during a continuation step: tubepath run --resume DIR repeats "
+                           "that step from the last checkpoint";
+                r->interrupted = tp_stop_signal;
+                break;
+            }
             if (rc) break;
             if (why == TP_STEP_TOO_SMALL) {
                 tp_run_warn(r, "%s", tp_error_msg());
@@ -948,21 +962,28 @@ int tp_scene_bend(tp_run *r)
             progress(&b, label, &pt, &o, t_bend);
             if (ev != TP_EVENT_NONE) {
                 double ls;
+                const int nev0 = cJSON_GetArraySize(b.events);
                 rc = handle_event(&b, c, ev, branch, &nfirst, &last_lambda, xs, &ls, &switched, &why_stop);
                 if (rc == TP_ERR_INTERRUPTED) {
-                    /* A signal during the switch (relaxations, the known
-                     * branch's reference): stop now rather than after it.
-                     * The last checkpoint is the row before the event's, so
-                     * a resume repeats the event in full; the rows and
-                     * events written since are dropped by it (checkpoint.h).
-                     * The event being handled is the last entry. */
-                    cJSON *last = cJSON_GetArrayItem(b.events, cJSON_GetArraySize(b.events) - 1);
-                    cJSON_AddBoolToObject(last, "interrupted", 1);
+                    /* A signal during the event's location or its switch
+                     * (relaxations, the known branch's reference): stop now
+                     * rather than after it. The last checkpoint is the row
+                     * before the event's, so a resume repeats the event in
+                     * full; the rows and events written since are dropped by
+                     * it (checkpoint.h). Past the location the event being
+                     * handled is the last entry. */
+                    const int located = cJSON_GetArraySize(b.events) > nev0;
+                    if (located) {
+                        cJSON *last = cJSON_GetArrayItem(b.events, cJSON_GetArraySize(b.events) - 1);
+                        cJSON_AddBoolToObject(last, "interrupted", 1);
+                    }
                     tp_log(1, "tubepath: %s\n", tp_error_msg());
                     tp_error_clear();
                     rc = TP_OK;
-                    why_stop = "interrupted by a signal during an event's branch switching: tubepath run --resume DIR "
-                               "repeats that event from the checkpoint before it";
+                    why_stop = located ? "interrupted by a signal during an event's branch switching: tubepath run "
+                                         "--resume DIR repeats that event from the checkpoint before it"
+                                       : "interrupted by a signal during an event's location: tubepath run --resume "
+                                         "DIR repeats that event from the checkpoint before it";
                     r->interrupted = tp_stop_signal;
                     break;
                 }
