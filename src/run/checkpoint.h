@@ -16,8 +16,9 @@
  * remembers, factor.c, are not in the checkpoint, so a step across an
  * instability, which needs them, rounds differently and may take one
  * corrector iteration more or less; tests/test_resume.c). A signal during
- * a branch switch stops it there (bend.c): the checkpoint is then the one
- * before the event's row, and the resume repeats the event.
+ * a continuation step, an event's location or a branch switch stops it
+ * there (bend.c): the checkpoint is then the one before the step or the
+ * event's row, and the resume repeats it.
  *
  * Failure modes: a missing, truncated or mismatched file is TP_ERR_INPUT
  * with the file named; I/O errors TP_ERR_IO. The readers (resume_read.c,
@@ -65,7 +66,8 @@ int tp_csv_truncate(const char *path, long nrows);
 int tp_events_read(const char *path, int nevent, void **events);
 
 /* Set by SIGINT / SIGTERM; the bending loop stops cleanly after its row, or
- * inside a branch switch (relaxations poll it through tp_solve_opts.stop). */
+ * inside a step, a location (tp_cont_opts.stop) or a branch switch (the
+ * relaxations poll it through tp_solve_opts.stop). */
 extern volatile int tp_stop_signal;
 void tp_install_signal_handlers(void);
 
