@@ -261,7 +261,9 @@ const tp_cont_point *tp_cont_current(const tp_cont *c) { return &c->cur; }
  * I)^-1 g_l is a different vector from H^-1 g_l (at p_hat 0.026 the
  * tangent so computed turned 0.5 rad between points 1e-5 apart). The
  * factorization made last, of H with the floor shift, gives the inertia
- * and serves the tangent and the next chord corrector. */
+ * and serves the tangent and the next chord corrector. Where the eigen-
+ * solve's own factorization is that one (ops.factored: its shift is the
+ * floor, and it is definite), it stands for it, one factorization saved. */
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
 {
     pt->nevals = 0;
@@ -273,7 +275,9 @@ int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
         if (got < k) tp_count("cont.eigs_unconverged", 1);
     }
     tp_factor_info fi;
-    int rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
+    int rc = TP_OK;
+    if (!(pt->nevals > 0 && c->ops.factored && c->ops.factored(c->ops.ctx, &fi)))
+        rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
     if (rc) return rc;
     pt->lam = lam;
     pt->E = c->ops.energy(c->ops.ctx, x, lam);

@@ -74,6 +74,11 @@ typedef struct tp_cont_ops {
      * converged or a negative error. Optional (NULL: no eigenvalues). */
     int (*eigs)(void *ctx, const double *x, double lam, int k, const double *warm, double *evals,
                 double *evecs);
+    /* Right after eigs(x, lam): 1 (filling fi) if the factorization the
+     * eigen-solve left is the one factor(x, lam, 1, fi) would make, up to
+     * round-off, and definite, so that it can stand for it (solves, tangent,
+     * the next chord corrector); else 0. Optional (NULL: never). */
+    int (*factored)(void *ctx, tp_factor_info *fi);
     /* The bordered system [H(x, lam), col; row^T, d] [y; yl] = [rhs; rhs_l]
      * solved whole (H assembled at (x, lam), unshifted), valid where H is
      * singular. Optional (NULL: no fallback). The continuation uses it only

@@ -70,8 +70,14 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
     out->lam = lam;
     tp_count("cont.locate_iter", 1);
     tp_factor_info fi;
-    if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
-    out->neg = fi.neg;
+    /* The inertia: with eigenpairs, after them, from the eigen-solve's own
+     * factorization where that is the point's (ops.factored, arclength.c's
+     * describe). */
+    const int eig_first = kind != TP_EVENT_FOLD && c->ops.eigs;
+    if (!eig_first) {
+        if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
+        out->neg = fi.neg;
+    }
     if (kind == TP_EVENT_FOLD) {
         double tl, *tx = c->txn;
         if ((rc = tpc_tangent(c, x, lam, c->tx_prev, c->tl_prev, tx, &tl)) != TP_OK) return rc;
@@ -83,6 +89,10 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
         if (k > 16) k = 16;
         int got = c->ops.eigs(c->ops.ctx, x, lam, k, c->warm, evals, evecs);
         if (got < 0) return -got;
+        if (!(c->ops.factored && c->ops.factored(c->ops.ctx, &fi)) &&
+            (rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK)
+            return rc;
+        out->neg = fi.neg;
         if (got <= kidx) {
             tp_log(2, "  locate: %d of %d eigenvalues converged at lambda = %.10g\n", got, k, lam);
             tp_count("cont.locate_eigs_failed", 1);

@@ -412,6 +412,8 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     tp_factor_info fi = { 0, -1, 0, H->n };
     H->usable = 0;
     H->mode = -1;
+    H->posdef = 0;
+    H->shift = shift;
     release_values(H, mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT);
     int rc = TP_OK;
     if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY &&
@@ -468,8 +470,15 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
         fi.posdef = 0;
         fi.neg = -1;
     }
+    H->posdef = !rc && fi.posdef && H->usable;
     if (mode == TP_FACTOR_LLT) H->fell_back = used == TP_FACTOR_LDLT && fi.neg != 0;
     if (info) *info = fi;
     tp_time_add("linalg.factor", tp_wtime() - t0);
     return rc;
+}
+
+int tp_hess_definite_at(const tp_hess *H, double shift)
+{
+    return H->usable && H->posdef && H->mode == TP_FACTOR_LLT && H->shift == shift &&
+           H->nlift_act == H->roll_act;
 }

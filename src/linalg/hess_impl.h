@@ -77,6 +77,8 @@ struct tp_hess {
     int mode;               /* factor holding A's factorization (L[] index, or
                                TPH_MODE_LU), -1 none */
     int usable;             /* solves allowed */
+    double shift;           /* its shift */
+    int posdef;             /* H + shift I found positive definite */
     /* SMW data: r = r0 low-rank terms + ns deflated near-null vectors of A */
     int r0, ns, r;
     double *Uf, *W, *S, *z; /* n x r: [U Vn], At^-1 [U Vn]; r x r (dsytrf); r */

@@ -82,6 +82,13 @@ const double *tp_hess_lowrank(const tp_hess *H, int r, double *c, int *gauge);
  * Returns TP_OK whenever the factorization ran (posdef or not, see info);
  * an error only for memory/internal failures. */
 int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info);
+/* 1 if the factorization in place is of H + shift I (this shift exactly),
+ * positive definite, with the roll lift alone: what TP_FACTOR_LLT_ONLY at
+ * that shift gives, and what TP_FACTOR_LLT gives there too, up to the
+ * coordinate lifts an earlier factorization may have left (factor.c). A
+ * caller that needs H + shift I factored and definite can use it as it is
+ * (the continuation's describe, after the eigen-solve). */
+int tp_hess_definite_at(const tp_hess *H, double shift);
 /* Solves (H + shift I) x = b with the last factorization (SMW for the
  * low-rank part). b and x have length 3 nv; the fixed vertex's entries of b
  * are ignored and those of x set to 0. x may alias b. */

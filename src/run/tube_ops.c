@@ -14,9 +14,9 @@
  * "hess.ldlt_fallback"), to UMFPACK's LU when it is not (TP_FACTOR_SOLVE,
  * "hess.lu_fallback"; then neg = -1).
  * Eigenpairs: ARPACK
- * shift-invert at sigma slightly below zero (-1e-7 times the diagonal scale
- * ks), so the eigenvalues nearest zero, negative ones included, converge
- * first; no deflation is needed because the translations are removed by the
+ * shift-invert at sigma slightly below zero (minus the floor shift), so the
+ * eigenvalues nearest zero, negative ones included, converge first; where
+ * that factorization is definite it stands for the point's (op_factored); no deflation is needed because the translations are removed by the
  * fixed vertex and the axial rotation at theta = 0 by the gauge term of the
  * model.
  */
@@ -93,8 +93,21 @@ static int op_eigs(void *ctx, const double *x, double lam, int k, const double *
     set_load(t, lam);
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
     if (rc) return -rc;
-    tp_eig_opts eo = { .k = k, .sigma = -1e-7 * t->r->u.ks, .tol = t->r->cs.eig_tol, .maxiter = 3000, .ncv = 0 };
+    tp_eig_opts eo = { .k = k, .sigma = -TP_SHIFT_FLOOR * t->r->u.ks, .tol = t->r->cs.eig_tol, .maxiter = 3000,
+                       .ncv = 0 };
     return tp_eigs_smallest(t->r->H, &eo, NULL, 0, warm, ev, vec);
+}
+/* The eigen-solve's shift is the floor shift op_factor uses: where its
+ * first factorization, H + s I with the roll lift, is definite, it is what
+ * op_factor makes (but for coordinate lifts an earlier factorization left,
+ * which change only round-off), and the point's own factorization is saved. */
+static int op_factored(void *ctx, tp_factor_info *fi)
+{
+    tube_ctx *t = ctx;
+    if (!tp_hess_definite_at(t->r->H, TP_SHIFT_FLOOR * t->r->u.ks)) return 0;
+    *fi = (tp_factor_info){ .posdef = 1, .neg = 0, .nnzL = 0, .minor = tp_hess_n(t->r->H) };
+    tp_count("tube.factor_reused", 1);
+    return 1;
 }
 
 /* The natural-parameter fallback of the continuation (cont.h): Newton with
@@ -136,7 +149,8 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
 {
     tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .ctx = t, .energy = op_energy,
                       .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
-                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL, .bsolve = op_bsolve,
+                      .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL,
+                      .factored = t->r->cs.eigen_on ? op_factored : NULL, .bsolve = op_bsolve,
                       .minimize = op_minimize };
     return o;
 }
