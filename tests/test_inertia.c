@@ -30,6 +30,7 @@
  * lifts suffice or LDL^T takes over, at most 3 lifts per factorization, and
  * LDL^T where no handful of lifts can do (m = 30).
  * TP_FACTOR_SOLVE: there the LU instead (no count), the same solves.
+ * tp_hess_definite_at: only a definite roll-lifted LL^T at that shift.
  */
 #include "testutil.h"
 
@@ -396,12 +397,49 @@ static void test_solve_mode_lu(void **state)
     }
 }
 
+/* tp_hess_definite_at (linalg.h): true exactly for a definite factorization
+ * at that shift with the roll lift alone, the one the continuation may use
+ * in place of the point's (tube_ops.c, op_factored): not at another shift,
+ * not for an indefinite H, an LDL^T, an LU, or a factorization that carries
+ * coordinate lifts. */
+static void test_definite_at(void **state)
+{
+    (void)state;
+    strip s;
+    scene sc;
+    scene_init(&sc, &s, 0, 0.05, 0.02);
+    scene_fill(&sc);
+    const double scale = sc.w0[NF - 1], sh = 1e-8 * scale;
+    tp_factor_info fi;
+    assert_int_equal(tp_hess_factor(sc.H, sh, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
+    assert_true(fi.posdef);
+    assert_true(tp_hess_definite_at(sc.H, sh));
+    assert_false(tp_hess_definite_at(sc.H, 2 * sh));
+    assert_int_equal(tp_hess_factor(sc.H, sh, TP_FACTOR_LDLT, &fi), TP_OK);
+    assert_false(tp_hess_definite_at(sc.H, sh));
+    /* two modes below zero: lifts or a fallback, never "definite" */
+    const double neg = -0.5 * (sc.w0[1] + sc.w0[2]);
+    for (int mode = 0; mode < 5; mode++) {
+        assert_int_equal(tp_hess_factor(sc.H, neg, mode, &fi), TP_OK);
+        assert_false(tp_hess_definite_at(sc.H, neg));
+    }
+    /* definite again, but TP_FACTOR_LLT brings the lifts it remembered */
+    assert_int_equal(tp_hess_factor(sc.H, sh, TP_FACTOR_LLT, &fi), TP_OK);
+    assert_true(fi.posdef);
+    assert_true(tp_counter_get("hess.lift") > 0);
+    assert_false(tp_hess_definite_at(sc.H, sh));
+    assert_int_equal(tp_hess_factor(sc.H, sh, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
+    assert_true(tp_hess_definite_at(sc.H, sh));
+    scene_free(&sc);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_roll_both_signs),
         cmocka_unit_test(test_random_negative),
         cmocka_unit_test(test_solve_mode_lu),
+        cmocka_unit_test(test_definite_at),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
