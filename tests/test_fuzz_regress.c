@@ -345,6 +345,49 @@ static void test_ckpt_bad_scalars(void **state)
     }
 }
 
+/* "factor_memory" (resume_read.c): absent (the seed, an older checkpoint)
+ * means none; present, it comes back exactly; malformed, it is refused with
+ * the key named. */
+static void test_ckpt_factor_memory(void **state)
+{
+    (void)state;
+    tiny_dir t = tiny_load();
+    tp_ckpt ck;
+    double x[9];
+    char msg[512];
+    memset(&ck.hm, 0x5a, sizeof ck.hm);
+    assert_int_equal(tiny_read(&t, &ck, x, msg, sizeof msg), TP_OK);
+    assert_int_equal(ck.hm.nlift, 0);
+    assert_int_equal(ck.hm.fell_back + ck.hm.lu_back, 0);
+    tiny_json_sub(&t, "\"terms\":31", "\"terms\":31,\"factor_memory\":{\"lifts\":[[3,2,1048576],[0,0,16]],"
+                                      "\"fell_back\":1,\"lu_back\":0}");
+    assert_int_equal(tiny_read(&t, &ck, x, msg, sizeof msg), TP_OK);
+    assert_int_equal(ck.hm.nlift, 2);
+    assert_true(ck.hm.base[0] == 3 && ck.hm.dir[0] == 2 && ck.hm.k[0] == 1048576);
+    assert_true(ck.hm.base[1] == 0 && ck.hm.dir[1] == 0 && ck.hm.k[1] == 16);
+    assert_true(ck.hm.fell_back == 1 && ck.hm.lu_back == 0);
+    tiny_free(&t);
+    static const char *const bad[] = {
+        "{\"lifts\":[[3,3,16]],\"fell_back\":0,\"lu_back\":0}",   /* dir */
+        "{\"lifts\":[[1.5,0,16]],\"fell_back\":0,\"lu_back\":0}", /* base */
+        "{\"lifts\":[[0,0,-1]],\"fell_back\":0,\"lu_back\":0}",   /* k */
+        "{\"lifts\":[[0,0]],\"fell_back\":0,\"lu_back\":0}",      /* a pair */
+        "{\"lifts\":[],\"fell_back\":2,\"lu_back\":0}",           /* a flag */
+        "{\"lifts\":[[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1]],"
+        "\"fell_back\":0,\"lu_back\":0}",                           /* too many */
+        "[1]",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        tiny_dir u = tiny_load();
+        char to[512];
+        snprintf(to, sizeof to, "\"terms\":31,\"factor_memory\":%s", bad[i]);
+        tiny_json_sub(&u, "\"terms\":31", to);
+        assert_int_equal(tiny_read(&u, &ck, x, msg, sizeof msg), TP_ERR_INPUT);
+        if (!strstr(msg, "checkpoint.json") || !strstr(msg, "'factor_memory'")) fail_msg("%s: message '%s'", bad[i], msg);
+        tiny_free(&u);
+    }
+}
+
 /* A case.json with a bad key after good ones: refused, naming the file,
  * and the caller's case untouched (it was reset to the defaults before). */
 static void test_case_json_unchanged(void **state)
@@ -432,6 +475,7 @@ int main(void)
         cmocka_unit_test(test_ckpt_values),
         cmocka_unit_test(test_ckpt_nonfinite),
         cmocka_unit_test(test_ckpt_bad_scalars),
+        cmocka_unit_test(test_ckpt_factor_memory),
         cmocka_unit_test(test_case_json_unchanged),
         cmocka_unit_test(test_csv_truncate_bytes),
         cmocka_unit_test(test_crash_inputs),

@@ -31,6 +31,7 @@
  * LDL^T where no handful of lifts can do (m = 30).
  * TP_FACTOR_SOLVE: there the LU instead (no count), the same solves.
  * tp_hess_definite_at: only a definite roll-lifted LL^T at that shift.
+ * tp_hess_memory: a second H given the first's memory factors alike.
  */
 #include "testutil.h"
 
@@ -433,6 +434,52 @@ static void test_definite_at(void **state)
     scene_free(&sc);
 }
 
+/* tp_hess_memory (linalg.h): what get returns, set restores, and a second
+ * Hessian given it factors with the same lifts and flags, hence the same
+ * result to the bit (a resumed run's factorizations); values that do not
+ * fit are refused and leave H as it was. */
+static void test_memory_round_trip(void **state)
+{
+    (void)state;
+    strip s, s2;
+    scene a, b;
+    scene_init(&a, &s, 0, 0.05, 0.02);
+    scene_init(&b, &s2, 0, 0.05, 0.02);
+    scene_fill(&a);
+    scene_fill(&b);
+    const double neg = -0.5 * (a.w0[1] + a.w0[2]);
+    tp_factor_info fa, fb;
+    assert_int_equal(tp_hess_factor(a.H, neg, TP_FACTOR_LLT, &fa), TP_OK); /* lifts kept */
+    tp_hess_memory m, m2;
+    tp_hess_memory_get(a.H, &m);
+    assert_true(m.nlift > 0);
+    assert_int_equal(tp_hess_memory_set(b.H, &m), TP_OK);
+    tp_hess_memory_get(b.H, &m2);
+    assert_memory_equal(&m, &m2, sizeof m);
+    assert_int_equal(tp_hess_factor(a.H, neg, TP_FACTOR_SOLVE, &fa), TP_OK);
+    assert_int_equal(tp_hess_factor(b.H, neg, TP_FACTOR_SOLVE, &fb), TP_OK);
+    assert_int_equal(fa.neg, fb.neg);
+    double xa[N3], xb[N3];
+    assert_int_equal(tp_hess_solve(a.H, a.b, xa), TP_OK);
+    assert_int_equal(tp_hess_solve(b.H, a.b, xb), TP_OK);
+    assert_memory_equal(xa, xb, sizeof xa);
+    tp_hess_memory bad = m;
+    bad.base[0] = NF; /* past the last vertex */
+    assert_int_equal(tp_hess_memory_set(b.H, &bad), TP_ERR_INPUT);
+    bad = m;
+    bad.base[0] = 1; /* not a vertex's first coordinate */
+    assert_int_equal(tp_hess_memory_set(b.H, &bad), TP_ERR_INPUT);
+    bad = m;
+    bad.lu_back = 2;
+    assert_int_equal(tp_hess_memory_set(b.H, &bad), TP_ERR_INPUT);
+    tp_hess_memory_get(b.H, &m2);
+    tp_hess_memory after;
+    tp_hess_memory_get(a.H, &after);
+    assert_memory_equal(&m2, &after, sizeof m2); /* b unchanged since it matched a */
+    scene_free(&a);
+    scene_free(&b);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -440,6 +487,7 @@ int main(void)
         cmocka_unit_test(test_random_negative),
         cmocka_unit_test(test_solve_mode_lu),
         cmocka_unit_test(test_definite_at),
+        cmocka_unit_test(test_memory_round_trip),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -155,9 +155,7 @@ static void read_tab(const char *dir, tab *t)
     fclose(f);
 }
 
-/* slack (test_sigterm_in_switch): newton_iter may differ by one and
- * theta_w_deg by 1e-8 relative */
-static void same_rows(const char *da, const char *db, int slack)
+static void same_rows(const char *da, const char *db)
 {
     static tab a, b;
     read_tab(da, &a);
@@ -173,18 +171,12 @@ static void same_rows(const char *da, const char *db, int slack)
         for (int j = 1; j < a.ncol; j++) {
             const char *n = a.names[j];
             if (!strcmp(n, "wall_s")) continue;
-            if (slack && !strcmp(n, "newton_iter")) {
-                if (!(fabs(a.v[i][j] - b.v[i][j]) <= 1))
-                    fail_msg("row %d newton_iter: %g against %g", i, a.v[i][j], b.v[i][j]);
-                continue;
-            }
             if (!strcmp(n, "residual")) {
                 assert_true(a.v[i][j] < 1e-9 && b.v[i][j] < 1e-9);
                 continue;
             }
             double scale = !strncmp(n, "E_", 2) ? fabs(a.v[i][jE]) : fmax(fabs(a.v[i][j]), fabs(b.v[i][j]));
-            const double rel = slack && !strcmp(n, "theta_w_deg") ? 1e-8 : 1e-10;
-            if (!(fabs(a.v[i][j] - b.v[i][j]) <= rel * scale))
+            if (!(fabs(a.v[i][j] - b.v[i][j]) <= 1e-10 * scale))
                 fail_msg("row %d column %s: %.17g against %.17g", i, n, a.v[i][j], b.v[i][j]);
         }
     }
@@ -209,7 +201,7 @@ static void test_sigkill_resume(void **s)
     fclose(f);
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-b", &fl), 0);
-    same_rows("build/test-runs/resume-a", "build/test-runs/resume-b", 0);
+    same_rows("build/test-runs/resume-a", "build/test-runs/resume-b");
 }
 
 /* SIGTERM as soon as the third row is in branch.csv: it lands in the
@@ -227,7 +219,7 @@ static void test_sigterm_clean(void **s)
     assert_non_null(strstr(buf, "\"status\":\t\"interrupted\""));
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume("build/test-runs/resume-c", &fl), 0);
-    same_rows("build/test-runs/resume-a", "build/test-runs/resume-c", 0);
+    same_rows("build/test-runs/resume-a", "build/test-runs/resume-c");
 }
 
 /* Past the first instability. A thick pressurized tube (alpha 0.03,
@@ -300,7 +292,7 @@ static void test_resume_past_onset(void **s)
     const char *sum = tu_read_file("build/test-runs/resume-onset-c/summary.json");
     assert_non_null(strstr(sum, "modes/event_01.vtu is missing"));
     assert_int_equal(tp_run_resume("build/test-runs/resume-onset-b", &fl), 0);
-    same_rows("build/test-runs/resume-onset-a", "build/test-runs/resume-onset-b", 0);
+    same_rows("build/test-runs/resume-onset-a", "build/test-runs/resume-onset-b");
 }
 
 /* The onset case with switching: the switch (about 1.2 s on an idle
@@ -339,18 +331,13 @@ static int run_and_signal_at(const char *dir, const char *body, int sig, const c
 
 /* The resumed run repeats the event row's step from the checkpoint before
  * it. That step crosses the instability, where the factorizations need
- * coordinate lifts; the uninterrupted run's H remembers lifts from earlier
- * steps (factor.c), the resumed one's finds them afresh, so the corrector's
- * last iteration is decided at the round-off floor and its count may differ
- * by one (10 against 9 here, both residuals below ftol). The states agree
- * to about 1e-13 (eig1 2e-13, N_z 1e-13 relative, when written); theta_w,
- * the vertex of a parabola through the hoop-curvature profile's three
- * highest bins (curvature.c), amplifies the profile's differences by the
- * peak's height over its second difference: 1.2e-10 when written, 2.7e-9
- * at row 13 once the switch's reference and correctors solved with the LU
- * (the same state to 7e-14 in N_z); the uninterrupted run itself moved
- * 2.2e-9 at that row between the two binaries. theta_w is held to 1e-8.
- * Every other value is held to 1e-10. */
+ * coordinate lifts and fall back; the checkpoint carries what the
+ * factorizations remember (linalg.h, tp_hess_memory), so the resumed run
+ * takes the same paths and its rows are those of the uninterrupted run to
+ * the comparison's 1e-10 (bitwise, as measured). Without that memory the
+ * corrector's last iteration was decided at the round-off floor (a count
+ * differing by one) and theta_w, the vertex of a parabola through a flat
+ * profile peak, moved by 3e-9. */
 static void test_sigterm_in_switch(void **s)
 {
     tp_case c;
@@ -384,7 +371,7 @@ static void test_sigterm_in_switch(void **s)
         assert_non_null(strstr(tu_read_file(p), "\"interrupted\":\ttrue"));
         tp_run_flags fl = { 0 };
         assert_int_equal(tp_run_resume(dirs[k], &fl), 0);
-        same_rows("build/test-runs/resume-sw-a", dirs[k], 1);
+        same_rows("build/test-runs/resume-sw-a", dirs[k]);
         const char *ev = tu_read_file(p);
         assert_null(strstr(ev, "\"interrupted\""));
         assert_non_null(strstr(ev, "\"classification\":\t\"wrinkling\""));
@@ -397,8 +384,8 @@ static void test_sigterm_in_switch(void **s)
  * The trigger is the log line that opens the location; its evaluations
  * last about 0.1 s each here, so the signal lands in it, and the test
  * fails rather than pass unexercised if three runs all miss. The rows then
- * match the uninterrupted run's with test_sigterm_in_switch's slack (the
- * detecting step is repeated). */
+ * match the uninterrupted run's (the detecting step is repeated with the
+ * checkpointed factor memory). */
 static void test_sigterm_in_location(void **s)
 {
     tp_case c;
@@ -423,7 +410,7 @@ static void test_sigterm_in_location(void **s)
     assert_null(strstr(ev, "\"first_instability\""));
     tp_run_flags fl = { 0 };
     assert_int_equal(tp_run_resume(dir, &fl), 0);
-    same_rows("build/test-runs/resume-loc-a", dir, 1);
+    same_rows("build/test-runs/resume-loc-a", dir);
     assert_non_null(strstr(tu_read_file(p), "\"first_instability\":\ttrue"));
 }
 
@@ -431,7 +418,7 @@ static void test_threads(void **s)
 {
     assert_int_equal(run_here("build/test-runs/threads-1", 1), 0);
     assert_int_equal(run_here("build/test-runs/threads-2", 2), 0);
-    same_rows("build/test-runs/threads-1", "build/test-runs/threads-2", 0);
+    same_rows("build/test-runs/threads-1", "build/test-runs/threads-2");
 }
 
 int main(void)

@@ -359,10 +359,15 @@ static void release_values(tp_hess *H, int keep)
  * (H itself indefinite, its negative modes soft and many-fold: a wrinkling
  * band) coordinate lifts do not converge and every attempt would be lost;
  * that one failed LL^T is the probe that notices the return to a stable
- * branch (a fallback at a definite H lets the lifts try again next time). */
+ * branch (a fallback at a definite H lets the lifts try again next time).
+ * TP_FACTOR_SOLVE keeps its own flag (lu_back): after an LU, one attempt
+ * before the next (on the quick start's reference, four attempts and the
+ * LU cost as much as the LDL^T had: 61 s against 66 s); its inertia is
+ * unknown, so it does not touch TP_FACTOR_LLT's. */
 static int factor_lifted(tp_hess *H, double shift, int fb, fact_result *res, int *used)
 {
-    const int tries = fb != FB_NONE && H->fell_back ? 1 : TP_LIFT_TRIES;
+    const int back = fb == FB_LDLT ? H->fell_back : fb == FB_LU ? H->lu_back : 0;
+    const int tries = back ? 1 : TP_LIFT_TRIES;
     int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
     int nroll = rc ? 0 : roll_lift(H);
     *used = TP_FACTOR_LLT;
@@ -472,6 +477,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     }
     H->posdef = !rc && fi.posdef && H->usable;
     if (mode == TP_FACTOR_LLT) H->fell_back = used == TP_FACTOR_LDLT && fi.neg != 0;
+    if (mode == TP_FACTOR_SOLVE) H->lu_back = used == TPH_MODE_LU;
     if (info) *info = fi;
     tp_time_add("linalg.factor", tp_wtime() - t0);
     return rc;
@@ -481,4 +487,50 @@ int tp_hess_definite_at(const tp_hess *H, double shift)
 {
     return H->usable && H->posdef && H->mode == TP_FACTOR_LLT && H->shift == shift &&
            H->nlift_act == H->roll_act;
+}
+
+_Static_assert(TP_HESS_MEMORY_LIFTS == TP_LIFT_MAX, "tp_hess_memory holds every kept lift");
+
+void tp_hess_memory_get(const tp_hess *H, tp_hess_memory *m)
+{
+    memset(m, 0, sizeof *m);
+    m->nlift = H->nlift;
+    m->fell_back = H->fell_back;
+    m->lu_back = H->lu_back;
+    for (int l = 0; l < H->nlift; l++) {
+        const tph_lift *L = &H->lifts[l];
+        m->base[l] = L->base;
+        m->dir[l] = L->w[1] == 1 ? 1 : L->w[2] == 1 ? 2 : 0;
+        m->k[l] = L->k;
+    }
+}
+
+int tp_hess_memory_set(tp_hess *H, const tp_hess_memory *m)
+{
+    if (m->nlift < 0 || m->nlift > TP_LIFT_MAX) {
+        tp_error_set(TP_ERR_INPUT, "factor memory: %d lifts, at most %d", m->nlift, TP_LIFT_MAX);
+        return TP_ERR_INPUT;
+    }
+    if ((m->fell_back != 0 && m->fell_back != 1) || (m->lu_back != 0 && m->lu_back != 1)) {
+        tp_error_set(TP_ERR_INPUT, "factor memory: fell_back %d and lu_back %d must be 0 or 1", m->fell_back, m->lu_back);
+        return TP_ERR_INPUT;
+    }
+    for (int l = 0; l < m->nlift; l++)
+        if (m->base[l] < 0 || m->base[l] % 3 || m->base[l] + 2 >= H->n || m->dir[l] < 0 || m->dir[l] > 2 ||
+            !(m->k[l] > 0) || !isfinite(m->k[l])) {
+            tp_error_set(TP_ERR_INPUT, "factor memory: lift %d (base %d, dir %d, k %g) must have 0 <= base < %d, "
+                         "a multiple of 3, dir 0, 1 or 2 and a finite k > 0", l, m->base[l], m->dir[l], m->k[l], H->n - 2);
+            return TP_ERR_INPUT;
+        }
+    H->nlift = m->nlift;
+    for (int l = 0; l < m->nlift; l++) {
+        tph_lift *L = &H->lifts[l];
+        L->base = m->base[l];
+        L->w[0] = L->w[1] = L->w[2] = 0;
+        L->w[m->dir[l]] = 1;
+        L->k = m->k[l];
+    }
+    H->fell_back = m->fell_back;
+    H->lu_back = m->lu_back;
+    return TP_OK;
 }

@@ -57,6 +57,7 @@ struct tp_hess {
     int nlift, nlift_act, roll_act; /* roll_act: act[0] is the roll lift */
     tph_lift lifts[TP_LIFT_MAX], act[TP_LIFT_MAX + 1];
     int fell_back;          /* the last TP_FACTOR_LLT ended in LDL^T, H indefinite */
+    int lu_back;            /* the last TP_FACTOR_SOLVE ended in the LU */
     double anorm0;          /* ||A||_1 without the lifts */
     int cap;                /* SMW columns allocated in Uf, W (Qw: cap / 2) */
 

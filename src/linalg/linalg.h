@@ -82,6 +82,23 @@ const double *tp_hess_lowrank(const tp_hess *H, int r, double *c, int *gauge);
  * Returns TP_OK whenever the factorization ran (posdef or not, see info);
  * an error only for memory/internal failures. */
 int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info);
+/* What a factorization carries over from the earlier ones (factor.c): the
+ * coordinate lifts kept and whether the last TP_FACTOR_LLT and the last
+ * TP_FACTOR_SOLVE fell back. It decides the next factorization's path (how
+ * many LL^T attempts, with which lifts), hence its round-off, so a resumed
+ * run restores it (checkpoint.h) to repeat the uninterrupted run's
+ * factorizations. A lift is k e e^T on free coordinate base + dir. */
+#define TP_HESS_MEMORY_LIFTS 8
+typedef struct tp_hess_memory {
+    int nlift, fell_back, lu_back;
+    int base[TP_HESS_MEMORY_LIFTS], dir[TP_HESS_MEMORY_LIFTS];
+    double k[TP_HESS_MEMORY_LIFTS];
+} tp_hess_memory;
+void tp_hess_memory_get(const tp_hess *H, tp_hess_memory *m);
+/* TP_ERR_INPUT, naming the field, when m does not fit H (count, coordinate
+ * range, a base not a vertex's first coordinate, k not finite and > 0,
+ * flags not 0 or 1); H is then unchanged. */
+int tp_hess_memory_set(tp_hess *H, const tp_hess_memory *m);
 /* 1 if the factorization in place is of H + shift I (this shift exactly),
  * positive definite, with the roll lift alone: what TP_FACTOR_LLT_ONLY at
  * that shift gives, and what TP_FACTOR_LLT gives there too, up to the

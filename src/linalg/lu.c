@@ -16,6 +16,8 @@
  * 1e4 vertices, bench item 3). Each factorization refills the values and
  * runs the numeric phase.
  *
+ * Timer "linalg.lu" (the numeric factorizations, inside linalg.factor).
+ *
  * Failure modes: out of memory (TP_ERR_NOMEM); UMFPACK's errors
  * (TP_ERR_INTERNAL with its status); a singular B is not an error: *ok = 0,
  * and the factorization is unusable.
@@ -77,6 +79,7 @@ static int umf_error(const char *what, int status)
 
 int tph_lu_factor(tp_hess *H, int *ok)
 {
+    const double t0 = tp_wtime();
     *ok = 0;
     int rc = TP_OK;
     if (!H->lu_p && (rc = build_pattern(H)) != TP_OK) return rc;
@@ -103,6 +106,7 @@ int tph_lu_factor(tp_hess *H, int *ok)
     if (st != UMFPACK_OK) return umf_error("numeric", (int)st);
     H->lu_nnz = info[UMFPACK_LNZ] + info[UMFPACK_UNZ];
     *ok = 1;
+    tp_time_add("linalg.lu", tp_wtime() - t0);
     return TP_OK;
 }
 

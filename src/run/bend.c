@@ -763,6 +763,14 @@ int tp_scene_bend(tp_run *r)
             free(ck_tx); free(ck_warm);
             return rc;
         }
+        if (r->H && (rc = tp_hess_memory_set(r->H, &ck.hm)) != TP_OK) {
+            char msg[512];
+            snprintf(msg, sizeof msg, "%s", tp_error_msg());
+            tp_error_set(rc, "%s/checkpoint.json: %s", r->dir, msg);
+            free(ck_tx); free(ck_warm);
+            cJSON_Delete(saved);
+            return rc;
+        }
         par->p = ck.p;
         par->terms = ck.terms;
         par->theta = ck.lam;

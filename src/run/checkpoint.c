@@ -103,6 +103,18 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     cJSON_AddNumberToObject(j, "L_p", ck->L_p);
     cJSON_AddNumberToObject(j, "p", ck->p);
     cJSON_AddNumberToObject(j, "terms", ck->terms);
+    if (r->H) { /* exact in JSON: base and dir are integers, k a power of 2 */
+        tp_hess_memory hm;
+        tp_hess_memory_get(r->H, &hm);
+        cJSON *fm = cJSON_AddObjectToObject(j, "factor_memory");
+        cJSON *ls = cJSON_AddArrayToObject(fm, "lifts");
+        for (int l = 0; l < hm.nlift; l++) {
+            const double t[3] = { hm.base[l], hm.dir[l], hm.k[l] };
+            cJSON_AddItemToArray(ls, cJSON_CreateDoubleArray(t, 3));
+        }
+        cJSON_AddNumberToObject(fm, "fell_back", hm.fell_back);
+        cJSON_AddNumberToObject(fm, "lu_back", hm.lu_back);
+    }
     cJSON_AddItemToObject(j, "summary", cJSON_Duplicate(r->summary, 1));
     char *s = cJSON_Print(j);
     cJSON_Delete(j);

@@ -5,17 +5,20 @@
  * tangent and the eigen warm start, 3 nv doubles each) into the slot N of
  * the two that the current checkpoint.json does not name, and then
  * checkpoint.json (the scalars of the continuation and of the scene, the
- * rows and events written so far, the slot and checksum of its .bin, and a
- * copy of the summary built so far). A run killed at any moment, even
+ * rows and events written so far, the slot and checksum of its .bin, what
+ * the factorizations remember, "factor_memory" (linalg.h, tp_hess_memory:
+ * the coordinate lifts kept and the fallback flags), and a copy of the
+ * summary built so far). A run killed at any moment, even
  * between the two writes, leaves a consistent pair: the .json only ever
  * names a complete .bin, which the next checkpoint does not overwrite.
  * `tubepath run --resume DIR` reads the case from DIR/case.json, the pair,
  * truncates branch.csv and events.json to what the checkpoint had seen, and
- * continues; since every computation is deterministic, the resumed rows are
- * those of an uninterrupted run (to 1e-10: the coordinate lifts the Hessian
- * remembers, factor.c, are not in the checkpoint, so a step across an
- * instability, which needs them, rounds differently and may take one
- * corrector iteration more or less; tests/test_resume.c). A signal during
+ * continues; since every computation is deterministic and the
+ * factorizations start from the memory the checkpoint kept, the resumed
+ * rows are those of an uninterrupted run (bit for bit in tests/
+ * test_resume.c, which holds them to 1e-10; before the memory was kept, a
+ * step across an instability took other factorization paths, and a
+ * corrector iteration more or less). A signal during
  * a continuation step, an event's location or a branch switch stops it
  * there (bend.c): the checkpoint is then the one before the step or the
  * event's row, and the resume repeats it.
@@ -37,6 +40,8 @@ typedef struct tp_ckpt {
     double last_lambda;       /* the wrinkled branch's last wavelength (classification) */
     double R_p, L_p, p;       /* pressurized radius, length and the pressure */
     unsigned terms;           /* the model's active terms (hands on) */
+    tp_hess_memory hm;        /* the factorizations' memory (linalg.h; "factor_memory",
+                                 absent in older checkpoints: none) */
 } tp_ckpt;
 
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm);

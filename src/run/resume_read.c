@@ -156,6 +156,46 @@ static int read_json_scalars(const cJSON *j, const char *pj, int nv, double v[K_
     return TP_OK;
 }
 
+/* "factor_memory" (optional): {"lifts": [[base, dir, k], ...], "fell_back":
+ * 0|1, "lu_back": 0|1}, integers where they must be; tp_hess_memory_set
+ * checks the values against the Hessian (bend.c). */
+static int read_factor_memory(const cJSON *j, const char *pj, tp_hess_memory *hm)
+{
+    memset(hm, 0, sizeof *hm);
+    const cJSON *fm = cJSON_GetObjectItem(j, "factor_memory");
+    if (!fm) return TP_OK;
+    const cJSON *ls = cJSON_GetObjectItem(fm, "lifts"), *fb = cJSON_GetObjectItem(fm, "fell_back"),
+                *lb = cJSON_GetObjectItem(fm, "lu_back");
+    const int n = cJSON_IsArray(ls) ? cJSON_GetArraySize(ls) : -1;
+    if (!cJSON_IsObject(fm) || n < 0 || n > TP_HESS_MEMORY_LIFTS || !cJSON_IsNumber(fb) || !cJSON_IsNumber(lb) ||
+        (fb->valuedouble != 0 && fb->valuedouble != 1) || (lb->valuedouble != 0 && lb->valuedouble != 1)) {
+        tp_error_set(TP_ERR_INPUT, "%s: 'factor_memory' must hold 'lifts' (at most %d) and 'fell_back', 'lu_back' "
+                     "(0 or 1)", pj, TP_HESS_MEMORY_LIFTS);
+        return TP_ERR_INPUT;
+    }
+    for (int l = 0; l < n; l++) {
+        const cJSON *t = cJSON_GetArrayItem(ls, l);
+        double v[3] = { -1, -1, -1 };
+        for (int q = 0; q < 3 && cJSON_IsArray(t) && cJSON_GetArraySize(t) == 3; q++) {
+            const cJSON *e = cJSON_GetArrayItem(t, q);
+            if (cJSON_IsNumber(e)) v[q] = e->valuedouble;
+        }
+        if (!(v[0] >= 0 && v[0] < 2147483647.0 && v[0] == floor(v[0]) && (v[1] == 0 || v[1] == 1 || v[1] == 2) &&
+              v[2] > 0 && isfinite(v[2]))) {
+            tp_error_set(TP_ERR_INPUT, "%s: 'factor_memory' lift %d must be [base, dir, k] with an integer base >= 0, "
+                         "dir 0, 1 or 2 and a finite k > 0", pj, l);
+            return TP_ERR_INPUT;
+        }
+        hm->base[l] = (int)v[0];
+        hm->dir[l] = (int)v[1];
+        hm->k[l] = v[2];
+    }
+    hm->nlift = n;
+    hm->fell_back = (int)fb->valuedouble;
+    hm->lu_back = (int)lb->valuedouble;
+    return TP_OK;
+}
+
 /* checkpoint.bin: size, magic, count, checksum, then every double finite.
  * Reads through memcpy: the payload is bytes, not an array of doubles. */
 static int check_bin(const char *sb, size_t lb, size_t n, const char *pb, const char *pj, const char *checksum)
@@ -207,7 +247,9 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
     free(sj);
     if (!j) { tp_error_set(TP_ERR_INPUT, "%s: not valid JSON", pj); return TP_ERR_INPUT; }
     double v[K_N];
+    tp_hess_memory hm;
     int rc = read_json_scalars(j, pj, nv, v);
+    if (!rc) rc = read_factor_memory(j, pj, &hm);
     /* The .bin the .json belongs to: "bin" names one of the two slots the
      * writer alternates between (absent: the single file of older runs). */
     const cJSON *bn = cJSON_GetObjectItem(j, "bin");
@@ -242,6 +284,7 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
         ck->L_p = v[K_LP];
         ck->p = v[K_P];
         ck->terms = (unsigned)v[K_TERMS];
+        ck->hm = hm;
         snprintf(ck->label, sizeof ck->label, "%s", cJSON_GetObjectItem(j, "label")->valuestring);
         *summary = cJSON_DetachItemFromObject(j, "summary");
     }
