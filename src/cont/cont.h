@@ -69,7 +69,7 @@ typedef struct tp_cont_ops {
      * indefinite nonsingular H. */
     int (*factor)(void *ctx, const double *x, double lam, int want_inertia, tp_factor_info *fi);
     int (*solve)(void *ctx, const double *b, double *y); /* with the last factorization */
-    /* The k smallest eigenpairs of H at the last factored point (ascending;
+    /* The k smallest eigenpairs of H(x, lam), which it assembles (ascending;
      * evecs k x n, may be NULL); warm may be NULL. Returns the number
      * converged or a negative error. Optional (NULL: no eigenvalues). */
     int (*eigs)(void *ctx, const double *x, double lam, int k, const double *warm, double *evals,
