@@ -32,6 +32,7 @@
  * TP_FACTOR_SOLVE: there the LU instead (no count), the same solves.
  * tp_hess_definite_at: only a definite roll-lifted LL^T at that shift.
  * tp_hess_memory: a second H given the first's memory factors alike.
+ * TP_FACTOR_LLT_KEPT: one LL^T with the kept lifts, the exact count.
  */
 #include "testutil.h"
 
@@ -434,6 +435,33 @@ static void test_definite_at(void **state)
     scene_free(&sc);
 }
 
+/* TP_FACTOR_LLT_KEPT (factor.c): one attempt with the kept lifts, none
+ * added. Where LL^T needs lifts (one negative mode of H past the roll's),
+ * before any are kept it fails as TP_FACTOR_LLT_ONLY does (neg -1); once
+ * TP_FACTOR_LLT has found them it completes at one LL^T, with the exact
+ * count, adding no lift. */
+static void test_llt_kept(void **state)
+{
+    (void)state;
+    strip s;
+    scene sc;
+    scene_init(&sc, &s, 0, 0.05, 0.02);
+    scene_fill(&sc);
+    const double sh = -0.5 * (sc.w0[1] + sc.w0[2]);
+    tp_factor_info fi;
+    assert_int_equal(tp_hess_factor(sc.H, sh, TP_FACTOR_LLT_KEPT, &fi), TP_OK);
+    assert_int_equal(fi.posdef, 0);
+    assert_int_equal(fi.neg, -1);
+    const int ref = check_factor(&sc, sh, TP_FACTOR_LLT); /* finds and keeps the lifts */
+    assert_true(ref >= 1);
+    long l0 = tp_counter_get("hess.lift");
+    const long f0 = tp_counter_get("hess.factor");
+    assert_int_equal(check_factor(&sc, sh, TP_FACTOR_LLT_KEPT), ref);
+    assert_int_equal(tp_counter_get("hess.lift"), l0);
+    assert_int_equal(tp_counter_get("hess.factor"), f0 + 1);
+    scene_free(&sc);
+}
+
 /* tp_hess_memory (linalg.h): what get returns, set restores, and a second
  * Hessian given it factors with the same lifts and flags, hence the same
  * result to the bit (a resumed run's factorizations); values that do not
@@ -488,6 +516,7 @@ int main(void)
         cmocka_unit_test(test_solve_mode_lu),
         cmocka_unit_test(test_definite_at),
         cmocka_unit_test(test_memory_round_trip),
+        cmocka_unit_test(test_llt_kept),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -33,6 +33,9 @@
  * LDL^T only when TP_LIFT_TRIES LL^T attempts do not make it definite
  * ("hess.ldlt_fallback"). The supernodal and the simplicial factor each
  * have their own cholmod_factor, analysed on first use only.
+ * TP_FACTOR_LLT_KEPT: the lifted LL^T's first attempt alone (the roll lift
+ * and the kept coordinate lifts, none added), no fallback: one LL^T that
+ * answers for H wherever the kept lifts suffice.
  * TP_FACTOR_SOLVE: TP_FACTOR_LLT for callers that need only the solves
  * (the corrector, the switch's reference): where the lifts fail, UMFPACK's
  * LU of A plus the roll lift (lu.c, "hess.lu_fallback") instead of the
@@ -364,10 +367,10 @@ static void release_values(tp_hess *H, int keep)
  * before the next (on the quick start's reference, four attempts and the
  * LU cost as much as the LDL^T had: 61 s against 66 s); its inertia is
  * unknown, so it does not touch TP_FACTOR_LLT's. */
-static int factor_lifted(tp_hess *H, double shift, int fb, fact_result *res, int *used)
+static int factor_lifted(tp_hess *H, double shift, int fb, int tries_max, fact_result *res, int *used)
 {
     const int back = fb == FB_LDLT ? H->fell_back : fb == FB_LU ? H->lu_back : 0;
-    const int tries = back ? 1 : TP_LIFT_TRIES;
+    const int tries = back ? 1 : tries_max;
     int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
     int nroll = rc ? 0 : roll_lift(H);
     *used = TP_FACTOR_LLT;
@@ -422,7 +425,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     release_values(H, mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT);
     int rc = TP_OK;
     if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY &&
-        mode != TP_FACTOR_SOLVE) {
+        mode != TP_FACTOR_SOLVE && mode != TP_FACTOR_LLT_KEPT) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
     } else if (!isfinite(shift)) {
@@ -432,9 +435,10 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 
     fact_result res = { 0 };
     int used = mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT;
-    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY || mode == TP_FACTOR_SOLVE)) {
+    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY || mode == TP_FACTOR_SOLVE ||
+                mode == TP_FACTOR_LLT_KEPT)) {
         const int fb = mode == TP_FACTOR_LLT ? FB_LDLT : mode == TP_FACTOR_SOLVE ? FB_LU : FB_NONE;
-        rc = factor_lifted(H, shift, fb, &res, &used);
+        rc = factor_lifted(H, shift, fb, mode == TP_FACTOR_LLT_KEPT ? 1 : TP_LIFT_TRIES, &res, &used);
     } else if (!rc) {
         rc = fill_values(H, shift);
         if (!rc && mode == TP_FACTOR_LLT_ONLY) { /* the roll lift alone (header) */

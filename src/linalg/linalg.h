@@ -37,6 +37,11 @@ enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
        TP_FACTOR_LLT_TRY = 3,    /* TP_FACTOR_LLT's lifted LLT, new lifts included, but no
                                     LDL^T: posdef = 0, neg = -1 when the lifts do not
                                     make it definite (shifted Newton's probe of H) */
+       TP_FACTOR_LLT_KEPT = 5,   /* one LLT with the roll lift and the coordinate lifts kept
+                                    from earlier factorizations, none added, no LDL^T:
+                                    TP_FACTOR_LLT_ONLY's price, but it answers for H (exact
+                                    inertia when it completes) wherever the kept lifts make
+                                    the sparse part definite (shifted Newton between probes) */
        TP_FACTOR_SOLVE = 4 };    /* TP_FACTOR_LLT where the inertia is not needed: where the
                                     lifts do not make the sparse part definite, UMFPACK's
                                     LU instead of the LDL^T (lu.c, "hess.lu_fallback");

@@ -25,10 +25,13 @@
  * three more, which SMW takes back out, factor.c), which answers for H
  * itself; once the lifts are found it costs one LL^T. On a stretch where H
  * is indefinite the probe fails at the price of three more LL^Ts, so after a
- * failure the next probes wait 1, 2, 4, ... 16 iterations (TP_FACTOR_LLT_ONLY
- * meanwhile): a definite H is found at most 16 iterations late, an
- * indefinite one costs a few percent more. With
- * TP_INDEF_SHIFT the solver factors H + mu I, raising mu tenfold from a
+ * failure the next probes wait 1, 2, 4, ... 16 iterations, factoring
+ * meanwhile with the lifts the probes left (TP_FACTOR_LLT_KEPT: one LL^T,
+ * none added, which still answers for H where those lifts suffice): a
+ * definite H is found at most 16 iterations late, an indefinite one costs a
+ * few percent more. With
+ * TP_INDEF_SHIFT the solver factors H + mu I (TP_FACTOR_LLT_KEPT, so that
+ * mu need only make H + mu I definite, not the sparse part), raising mu tenfold from a
  * small multiple of the diagonal scale until the factorization succeeds:
  * the step is then a descent direction (Levenberg-Marquardt style). Later
  * iterations start from a tenth of the last shift, so the shift dies away
@@ -142,7 +145,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_factor_info fi;
         double mu = 0;
         const int probe = wait == 0;
-        if ((rc = tp_hess_factor(H, o->shift0, probe ? TP_FACTOR_LLT_TRY : TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
+        if ((rc = tp_hess_factor(H, o->shift0, probe ? TP_FACTOR_LLT_TRY : TP_FACTOR_LLT_KEPT, &fi)) != TP_OK) break;
         st->nfactor++;
         if (probe) {
             gap = fi.posdef ? 1 : (gap < 16 ? 2 * gap : 16);
@@ -155,7 +158,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             double scale = diag_scale(H, m);
             mu = fmax(fmax(mu_last * 0.1, 1e-8 * scale), 10 * o->shift0);
             for (;;) {
-                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT_ONLY, &fi)) != TP_OK) break;
+                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT_KEPT, &fi)) != TP_OK) break;
                 st->nfactor++;
                 if (fi.posdef) break;
                 mu *= 10;
