@@ -671,6 +671,16 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
     return write_events(b);
 }
 
+/* A solver stopped by a signal (TP_ERR_INTERRUPTED, its message set): the
+ * run stops there as interrupted, saying why and how to resume. */
+static void stop_on_signal(tp_run *r, const char **why_stop, const char *why)
+{
+    tp_log(1, "tubepath: %s\n", tp_error_msg());
+    tp_error_clear();
+    *why_stop = why;
+    r->interrupted = tp_stop_signal;
+}
+
 /* An event: located, described, switched from (event_body), accounted as
  * the phases "event location" and "branch switching"; then back to the
  * branch's phase. */
@@ -948,12 +958,9 @@ int tp_scene_bend(tp_run *r)
                 /* A signal inside a step (a step costs a minute at 1e5
                  * vertices): stop there. The last checkpoint is the last
                  * accepted row's, from which a resume repeats the step. */
-                tp_log(1, "tubepath: %s\n", tp_error_msg());
-                tp_error_clear();
                 rc = TP_OK;
-                why_stop = "interrupted by a signal during a continuation step: tubepath run --resume DIR repeats "
-                           "that step from the last checkpoint";
-                r->interrupted = tp_stop_signal;
+                stop_on_signal(r, &why_stop, "interrupted by a signal during a continuation step: tubepath run "
+                                             "--resume DIR repeats that step from the last checkpoint");
                 break;
             }
             if (rc) break;
@@ -985,14 +992,12 @@ int tp_scene_bend(tp_run *r)
                         cJSON *last = cJSON_GetArrayItem(b.events, cJSON_GetArraySize(b.events) - 1);
                         cJSON_AddBoolToObject(last, "interrupted", 1);
                     }
-                    tp_log(1, "tubepath: %s\n", tp_error_msg());
-                    tp_error_clear();
                     rc = TP_OK;
-                    why_stop = located ? "interrupted by a signal during an event's branch switching: tubepath run "
-                                         "--resume DIR repeats that event from the checkpoint before it"
-                                       : "interrupted by a signal during an event's location: tubepath run --resume "
-                                         "DIR repeats that event from the checkpoint before it";
-                    r->interrupted = tp_stop_signal;
+                    stop_on_signal(r, &why_stop,
+                                   located ? "interrupted by a signal during an event's branch switching: tubepath "
+                                             "run --resume DIR repeats that event from the checkpoint before it"
+                                           : "interrupted by a signal during an event's location: tubepath run "
+                                             "--resume DIR repeats that event from the checkpoint before it");
                     break;
                 }
                 if (rc) break;
