@@ -241,6 +241,19 @@ static void test_newton_expand(void **s)
     tp_mesh_free(&m);
 }
 
+/* The short tube (L = 3 R0, edge 0.3 R0) the pressure-scene tests run, without
+ * eigenvalues. */
+static void short_tube(tp_case *c, double alpha, double p_hat, int steps)
+{
+    tp_case_defaults(c);
+    c->L_over_R0 = 3;
+    c->edge = 0.3;
+    c->alpha = alpha;
+    c->p_hat = p_hat;
+    c->p_steps = steps;
+    c->eigen_on = 0;
+}
+
 /* The pressure scene end to end: the energy recomputed by
  * tools/energy_from_files.py from reference.vtu, state_final.vtu and
  * summary.json equals the run's own final E_total (both sum the same terms
@@ -248,13 +261,7 @@ static void test_newton_expand(void **s)
 static void test_energy_from_files(void **s)
 {
     tp_case c;
-    tp_case_defaults(&c);
-    c.L_over_R0 = 3;
-    c.edge = 0.3;
-    c.alpha = 0.03;
-    c.p_hat = 0.05;
-    c.p_steps = 2;
-    c.eigen_on = 0;
+    short_tube(&c, 0.03, 0.05, 2);
     assert_int_equal(tu_run_case(&c, "build/test-runs/pressure", "pressure"), 0);
     FILE *f = popen("/usr/bin/python3 tools/energy_from_files.py build/test-runs/pressure/reference.vtu "
                     "build/test-runs/pressure/state_final.vtu build/test-runs/pressure/summary.json", "r");
@@ -289,14 +296,8 @@ static void test_energy_from_files(void **s)
 static double ramp_R(int method, const char *dir)
 {
     tp_case c;
-    tp_case_defaults(&c);
-    c.L_over_R0 = 3;
-    c.edge = 0.3;
-    c.alpha = 0.03;
-    c.p_hat = 0.05;
-    c.p_steps = 3;
+    short_tube(&c, 0.03, 0.05, 3);
     c.p_method = method;
-    c.eigen_on = 0;
     c.write_states = 0;
     assert_int_equal(tu_run_case(&c, dir, "ramp"), 0);
     char cmd[1200];
@@ -326,13 +327,7 @@ static double ramp_R(int method, const char *dir)
 static void test_ramp_predictor(void **s)
 {
     tp_case c;
-    tp_case_defaults(&c);
-    c.L_over_R0 = 3;
-    c.edge = 0.3;
-    c.alpha = 0.003;
-    c.p_hat = 0.026;
-    c.p_steps = 4;
-    c.eigen_on = 0;
+    short_tube(&c, 0.003, 0.026, 4);
     c.write_states = 0;
     tp_counters_reset(); /* the tests before shifted */
     assert_int_equal(tu_run_case(&c, "build/test-runs/ramp-predicted", "ramp"), 0);
