@@ -7,7 +7,7 @@ BUILD   ?= build
 OPT     ?= -O2 -g
 CFLAGS  += -std=c11 $(OPT) -fopenmp -Wall -Wextra -Wshadow -Wno-unused-parameter \
            -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -Iinclude -Isrc -I/usr/include/suitesparse
-LDLIBS  += -lcholmod -lumfpack -lamd -lcolamd -lsuitesparseconfig -larpack \
+LDLIBS  += -ldmumps_seq -lcholmod -lumfpack -lamd -lcolamd -lsuitesparseconfig -larpack \
            -llapacke -llapack -lopenblas -lfftw3 -linih -lcjson -lm
 LDFLAGS += -fopenmp
 
@@ -28,7 +28,7 @@ all: $(BUILD)/tubepath
 # when a header or the plotting library is missing.
 $(DEPS_OK):
 	@mkdir -p $(BUILD)
-	@if [ -f /usr/include/suitesparse/cholmod.h ] && [ -f /usr/include/arpack/arpack.h ] \
+	@if [ -f /usr/include/suitesparse/cholmod.h ] && [ -f /usr/include/dmumps_c.h ] && [ -f /usr/include/arpack/arpack.h ] \
 	   && [ -f /usr/include/lapacke.h ] && [ -f /usr/include/fftw3.h ] && [ -f /usr/include/ini.h ] \
 	   && [ -f /usr/include/cjson/cJSON.h ] && [ -f /usr/include/cmocka.h ] \
 	   && command -v clang >/dev/null && /usr/bin/python3 -c 'import matplotlib' 2>/dev/null; then :; \

@@ -2,7 +2,7 @@
  * and what Newton buys over the paper's nonlinear CG.
  *
  *   bench newton-vs-cg N [--ftol A,B] [--cg-maxiter M] [--theta-max D] [--dtheta D]
- *   bench iteration N    [--reps 5] [--theta D] [--state pressurized|reference]
+ *   bench iteration N    [--reps 5] [--theta D] [--state pressurized|reference] [--simplicial]
  *   bench eigs N         [--reps 3] [--theta D] [--sigma-ks S]  (sigma = S ks, default -1e-7)
  *   bench scaling        [--max N] [--sizes N1,N2,...] [--reps 3] [--state reference|pressurized]
  *   bench threads N      [--reps 5] [--theta D]
@@ -37,9 +37,10 @@
  *    CHOLMOD_AUTO would take the supernodal path (fl/lnz against
  *    Common->supernodal_switch), the fill of the other orderings, the raw
  *    supernodal LL^T time (of A + beta I with the smallest beta that makes
- *    it definite when A is not: tp_hess_factor then falls back to LDL^T)
- *    and the raw simplicial LDL^T time with the inertia of A, and UMFPACK's
- *    LU of A as lu.c does it (TP_FACTOR_SOLVE's fallback). With --state
+ *    it definite when A is not: tp_hess_factor then falls back to LDL^T),
+ *    MUMPS's LDL^T of A as ldlt.c does it (the fallback) with the inertia
+ *    of A, UMFPACK's LU of A (the solve-only fallback before it), and with --simplicial
+ *    CHOLMOD's simplicial LDL^T (the fallback before ldlt.c). With --state
  *    reference the same at x0, p = 0 (no ramp: a cheap look at the
  *    factorizations of large meshes).
  *  - eigs: tp_eigs_smallest (k = 6, sigma = -1e-7 ks, cold and warm start)
@@ -71,6 +72,7 @@
 #include <cholmod.h>
 #include <cjson/cJSON.h>
 #include <umfpack.h>
+#include <dmumps_c.h>
 #include <errno.h>
 #include <float.h>
 #include <math.h>
@@ -114,6 +116,7 @@ typedef struct opts {
     long sizes[MAXLIST];
     int nsizes;
     long max_n;
+    int simplicial;      /* iteration: time CHOLMOD's simplicial LDL^T too (minutes at 1e5) */
     int reference_state; /* time at x0, p = 0, instead of the pressurized equilibrium;
                             -1: the subcommand's default (scaling: yes, iteration: no) */
     int verbose;
@@ -746,9 +749,10 @@ static const char *ordering_name(int o)
     }
 }
 
-/* UMFPACK's LU of the same A (both triangles), in the way lu.c factors for
- * TP_FACTOR_SOLVE: the symmetric strategy, CHOLMOD's fill-reducing
- * permutation `perm` as the column order, no iterative refinement. */
+/* UMFPACK's LU of the same A (both triangles), as the solve-only fallback
+ * before ldlt.c factored it (bench item 13): the symmetric strategy,
+ * CHOLMOD's fill-reducing permutation `perm` as the column order, no
+ * iterative refinement. The comparison MUMPS's LDL^T replaced it on. */
 static int umfpack_probe(const cholmod_sparse *A, SuiteSparse_long *perm, int reps, cJSON *o, cholmod_common *cc)
 {
     cholmod_sparse *F = cholmod_l_copy((cholmod_sparse *)A, 0, 1, cc);
@@ -793,9 +797,77 @@ static int umfpack_probe(const cholmod_sparse *A, SuiteSparse_long *perm, int re
     return rc;
 }
 
+/* MUMPS's LDL^T of the same A (symmetric indefinite, SYM = 2), in the way
+ * ldlt.c factors: CHOLMOD's fill-reducing permutation `perm` given as the
+ * pivot order, null-pivot detection on; the inertia (negative pivots) and
+ * the factor's size and flops as MUMPS reports them. */
+static int mumps_probe(const cholmod_sparse *A, const SuiteSparse_long *perm, int reps, cJSON *o)
+{
+    const int n = (int)A->nrow;
+    const SuiteSparse_long *Ap = A->p, *Ai = A->i;
+    const long nnz = (long)Ap[n];
+    int *irn = malloc(sizeof(int) * nnz), *jcn = malloc(sizeof(int) * nnz);
+    int *pin = perm ? malloc(sizeof(int) * n) : NULL;
+    if (!irn || !jcn || (perm && !pin)) {
+        free(irn); free(jcn); free(pin);
+        return err_or(TP_ERR_NOMEM);
+    }
+    for (int c = 0; c < n; c++)
+        for (SuiteSparse_long p = Ap[c]; p < Ap[c + 1]; p++) { irn[p] = (int)Ai[p] + 1; jcn[p] = c + 1; }
+    if (perm)
+        for (int k = 0; k < n; k++) pin[perm[k]] = k + 1;
+    DMUMPS_STRUC_C id;
+    memset(&id, 0, sizeof id);
+    id.par = 1;
+    id.sym = 2;
+    id.comm_fortran = -987654;
+    id.job = -1;
+    dmumps_c(&id);
+    int rc = TP_OK;
+    if (id.info[0] < 0) rc = TP_ERR_INTERNAL;
+    id.icntl[0] = id.icntl[1] = id.icntl[2] = -1;
+    id.icntl[3] = 0;
+    if (pin) { id.icntl[6] = 1; id.perm_in = pin; }
+    id.icntl[23] = 1;
+    id.n = n;
+    id.nnz = nnz;
+    id.irn = irn;
+    id.jcn = jcn;
+    id.a = A->x;
+    double t0 = tp_wtime(), t_an = 0, t[MAXREP];
+    int nr = reps < 3 ? reps : 3;
+    if (!rc) { id.job = 1; dmumps_c(&id); t_an = tp_wtime() - t0; }
+    for (int r = 0; r < nr && !rc && id.info[0] >= 0; r++) {
+        t0 = tp_wtime();
+        id.job = 2;
+        dmumps_c(&id);
+        t[r] = tp_wtime() - t0;
+    }
+    if (!rc && id.info[0] < 0) rc = TP_ERR_INTERNAL;
+    if (rc) {
+        tp_error_set(rc, "bench: MUMPS failed (INFO(1) = %d, INFO(2) = %d)", id.info[0], id.info[1]);
+    } else {
+        cJSON *mj = cJSON_AddObjectToObject(o, "mumps_ldlt");
+        cJSON_AddBoolToObject(mj, "ordering_given", perm != NULL);
+        jnum(mj, "analysis_s", t_an);
+        jnum(mj, "factorize_s", median(t, nr));
+        const int ef = id.infog[28];
+        jnum(mj, "nnz_factor", ef < 0 ? -1e6 * ef : (double)ef);
+        jnum(mj, "gflops", id.rinfog[2] / median(t, nr) * 1e-9);
+        jnum(mj, "peak_MB", (double)id.infog[21]);
+        cJSON_AddNumberToObject(mj, "neg", (double)id.infog[11]);
+        cJSON_AddNumberToObject(mj, "null_pivots", (double)id.infog[27]);
+        cJSON_AddNumberToObject(mj, "delayed_pivots", (double)id.infog[13]); /* INFOG(14): extra pivots */
+    }
+    id.job = -2;
+    dmumps_c(&id);
+    free(irn); free(jcn); free(pin);
+    return rc;
+}
+
 /* Analyses and factors the mirror of A with CHOLMOD directly; fills o with
  * what CHOLMOD decided and how long its numeric factorizations take. */
-static int cholmod_probe(scene *s, int reps, cJSON *o, double *t_raw_llt)
+static int cholmod_probe(scene *s, int reps, int simplicial, cJSON *o, double *t_raw_llt)
 {
     cholmod_common cc;
     cholmod_l_start(&cc);
@@ -857,10 +929,12 @@ static int cholmod_probe(scene *s, int reps, cJSON *o, double *t_raw_llt)
     cJSON_AddStringToObject(o, "ordering_fewest_flops", ordering_name(best));
 
     /* The path tp_hess takes for LL^T (default orderings, supernodal, quick
-     * return), its LDL^T path (simplicial), and the supernodal LL^T with the
-     * fewest-flops ordering when that is not the one CHOLMOD selects. */
+     * return), with --simplicial CHOLMOD's simplicial LDL^T (tp_hess's
+     * fallback before ldlt.c: 149 s at 113k), and the supernodal LL^T with
+     * the fewest-flops ordering when that is not the one CHOLMOD selects. */
     const char *pname[3] = { "supernodal_llt", "simplicial_ldlt", "supernodal_llt_fewest_flops" };
-    for (int path = 0; path < (best != selected ? 3 : 2) && !rc; path++) {
+    for (int path = 0; path < 3 && !rc; path++) {
+        if ((path == 1 && !simplicial) || (path == 2 && best == selected)) continue;
         cc.nmethods = path == 2 ? 1 : 0;
         cc.method[0] = m0;
         if (path == 2) cc.method[0].ordering = best;
@@ -914,10 +988,11 @@ static int cholmod_probe(scene *s, int reps, cJSON *o, double *t_raw_llt)
             if (path != 0 || ok) break;
             beta[0] = beta[0] == 0 ? 1e-10 : 100 * beta[0];
         }
-        if (path == 0 && !rc) { /* the LU beside them, in tp_hess's permutation */
+        if (path == 0 && !rc) { /* the LDL^T and the LU beside them, in tp_hess's permutation */
             SuiteSparse_long *perm = L->Perm ? malloc(sizeof *perm * L->n) : NULL;
             if (perm) memcpy(perm, L->Perm, sizeof *perm * L->n);
-            rc = umfpack_probe(A, perm, reps, o, &cc);
+            rc = mumps_probe(A, perm, reps, o);
+            if (!rc) rc = umfpack_probe(A, perm, reps, o, &cc);
             free(perm);
         }
         cholmod_l_free_factor(&L, &cc);
@@ -949,7 +1024,7 @@ static int cmd_iteration(const opts *o)
         bare[r] = tp_wtime() - t0;
     }
     cJSON *ch = cJSON_CreateObject();
-    if (!rc) rc = cholmod_probe(&s, o->reps, ch, &t_raw);
+    if (!rc) rc = cholmod_probe(&s, o->reps, o->simplicial, ch, &t_raw);
     if (rc) { cJSON_Delete(ch); work_free(&w); scene_free(&s); return line_error(out, rc); }
     double tb = median(bare, o->reps);
     mesh_json(out, &s);
@@ -1298,7 +1373,7 @@ static void usage(void)
 {
     fprintf(stderr,
             "usage: bench newton-vs-cg N [--ftol 1e-7,1e-10] [--cg-maxiter 20000] [--theta-max 3] [--dtheta 0.5]\n"
-            "       bench iteration N [--reps 5] [--theta 1] [--state pressurized|reference]\n"
+            "       bench iteration N [--reps 5] [--theta 1] [--state pressurized|reference] [--simplicial]\n"
             "       bench eigs N [--reps 3] [--theta 1] [--sigma-ks -1e-7]\n"
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
@@ -1318,6 +1393,7 @@ int main(int argc, char **argv)
         const char *k = argv[a], *v = a + 1 < argc ? argv[a + 1] : NULL;
         int ok = 1;
         if (!strcmp(k, "-v")) { o.verbose = 1; continue; }
+        if (!strcmp(k, "--simplicial")) { o.simplicial = 1; continue; }
         if (!v) ok = 0;
         else if (!strcmp(k, "--reps")) o.reps = atoi(v);
         else if (!strcmp(k, "--theta")) o.theta_deg = atof(v);

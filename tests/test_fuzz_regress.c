@@ -358,23 +358,24 @@ static void test_ckpt_factor_memory(void **state)
     memset(&ck.hm, 0x5a, sizeof ck.hm);
     assert_int_equal(tiny_read(&t, &ck, x, msg, sizeof msg), TP_OK);
     assert_int_equal(ck.hm.nlift, 0);
-    assert_int_equal(ck.hm.fell_back + ck.hm.lu_back, 0);
+    assert_int_equal(ck.hm.fell_back, 0);
+    /* "lu_back", written while UMFPACK's LU was a fallback, is ignored */
     tiny_json_sub(&t, "\"terms\":31", "\"terms\":31,\"factor_memory\":{\"lifts\":[[3,2,1048576],[0,0,16]],"
-                                      "\"fell_back\":1,\"lu_back\":0}");
+                                      "\"fell_back\":1,\"lu_back\":1}");
     assert_int_equal(tiny_read(&t, &ck, x, msg, sizeof msg), TP_OK);
     assert_int_equal(ck.hm.nlift, 2);
     assert_true(ck.hm.base[0] == 3 && ck.hm.dir[0] == 2 && ck.hm.k[0] == 1048576);
     assert_true(ck.hm.base[1] == 0 && ck.hm.dir[1] == 0 && ck.hm.k[1] == 16);
-    assert_true(ck.hm.fell_back == 1 && ck.hm.lu_back == 0);
+    assert_int_equal(ck.hm.fell_back, 1);
     tiny_free(&t);
     static const char *const bad[] = {
-        "{\"lifts\":[[3,3,16]],\"fell_back\":0,\"lu_back\":0}",   /* dir */
-        "{\"lifts\":[[1.5,0,16]],\"fell_back\":0,\"lu_back\":0}", /* base */
-        "{\"lifts\":[[0,0,-1]],\"fell_back\":0,\"lu_back\":0}",   /* k */
-        "{\"lifts\":[[0,0]],\"fell_back\":0,\"lu_back\":0}",      /* a pair */
-        "{\"lifts\":[],\"fell_back\":2,\"lu_back\":0}",           /* a flag */
+        "{\"lifts\":[[3,3,16]],\"fell_back\":0}",   /* dir */
+        "{\"lifts\":[[1.5,0,16]],\"fell_back\":0}", /* base */
+        "{\"lifts\":[[0,0,-1]],\"fell_back\":0}",   /* k */
+        "{\"lifts\":[[0,0]],\"fell_back\":0}",      /* a pair */
+        "{\"lifts\":[],\"fell_back\":2}",           /* a flag */
         "{\"lifts\":[[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1],[0,0,1]],"
-        "\"fell_back\":0,\"lu_back\":0}",                           /* too many */
+        "\"fell_back\":0}",                           /* too many */
         "[1]",
     };
     for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {

@@ -18,7 +18,7 @@
  *  - fi.neg equals the dense count of negative eigenvalues of H + shift I,
  *    asserted to be clear of 0 (|lambda| > 1e-6 scale) so that the count is
  *    sharp, and it is q; fi.posdef agrees; LDL^T gives the same count;
- *  - no simplicial LDL^T was used (hess.ldlt_fallback unchanged), and the
+ *  - no LDL^T was used (hess.ldlt_fallback unchanged), and the
  *    factor solves H x = b to the residual the solve guarantees;
  *  - with H definite (q = 0) the roll lift alone does it: no coordinate
  *    lift, no deflation, no refinement;
@@ -29,7 +29,9 @@
  * lifts are then the only SMW columns): exact counts and solves whether the
  * lifts suffice or LDL^T takes over, at most 3 lifts per factorization, and
  * LDL^T where no handful of lifts can do (m = 30).
- * TP_FACTOR_SOLVE: there the LU instead (no count), the same solves.
+ * The fallback (MUMPS's pivoted LDL^T): exact counts and solves where
+ * the lifts cannot do, also on a matrix with a zero diagonal, which an
+ * LDL^T without pivoting cannot factor at all.
  * tp_hess_definite_at: only a definite roll-lifted LL^T at that shift.
  * tp_hess_memory: a second H given the first's memory factors alike.
  * TP_FACTOR_LLT_KEPT: one LL^T with the kept lifts, the exact count.
@@ -246,12 +248,8 @@ static int check_factor(scene *sc, double shift, int mode)
     assert_true(lo > 1e-6 * scale); /* the count is sharp */
     tp_factor_info fi;
     assert_int_equal(tp_hess_factor(sc->H, shift, mode, &fi), TP_OK);
-    if (mode == TP_FACTOR_SOLVE && fi.neg < 0) { /* the LU: no count */
-        assert_int_equal(fi.posdef, 0);
-    } else {
-        assert_int_equal(fi.neg, ref);
-        assert_int_equal(fi.posdef, ref == 0);
-    }
+    assert_int_equal(fi.neg, ref);
+    assert_int_equal(fi.posdef, ref == 0);
     double x[N3];
     assert_int_equal(tp_hess_solve(sc->H, sc->b, x), TP_OK);
     /* ||F x - b|| / ||b|| against what the solve guarantees: a residual
@@ -357,44 +355,54 @@ static void test_random_negative(void **state)
     scene_free(&sc);
 }
 
-/* TP_FACTOR_SOLVE (factor.c, lu.c): where the lifts cannot make the sparse
- * part definite, UMFPACK's LU instead of the LDL^T, with no count (neg -1)
- * and the solve to check_factor's residual bound (the LU with partial
- * pivoting is backward stable like the completed LL^T). Both scenes: the
- * random matrix with 30 negative modes and no low-rank term, and the
- * stiffness-like one with 20 of its smooth global modes below zero (19 in
- * H: the gauge term lifts the roll, mode 0) beside
- * the gauge and lid-like terms (the LU then factors A plus the roll lift,
- * and SMW takes out both terms and the lift). Where the lifts do succeed
- * (one negative mode) the mode is TP_FACTOR_LLT's, count included. After an
- * LU, TP_FACTOR_LLT still counts exactly (it falls back to LDL^T). */
-static void test_solve_mode_lu(void **state)
+/* The fallback (factor.c, ldlt.c): where the lifts cannot make the sparse
+ * part definite, MUMPS's LDL^T, with the exact count and the solve to
+ * check_factor's residual bound (threshold pivoting: backward stable like
+ * the completed LL^T). Three scenes: the random matrix with 30 negative
+ * modes and no low-rank term; the stiffness-like one with 20 of its smooth
+ * global modes below zero (19 in H: the gauge term lifts the roll, mode 0)
+ * beside the gauge and lid-like terms (the LDL^T then factors A plus the
+ * roll lift, and SMW takes out both terms and the lift); and the random
+ * matrix with every diagonal entry set to zero, whose first pivot is 0: an
+ * LDL^T without pivoting (CHOLMOD's simplicial, the fallback before
+ * ldlt.c) stops there, with no count and no factor. Where the lifts do
+ * succeed (one negative mode) there is no fallback. After a fallback at an
+ * indefinite H, TP_FACTOR_LLT makes a single LL^T attempt (factor.c). */
+static void test_fallback_ldlt(void **state)
 {
     (void)state;
-    for (int k = 0; k < 2; k++) {
+    for (int k = 0; k < 3; k++) {
         strip s;
         scene sc;
-        scene_init(&sc, &s, 0, 0.05, k == 0 ? 1.0 : 0.02);
-        const int m = k == 0 ? 30 : 20;
-        if (k == 0) fill_blocks(sc.H, sc.seed, sc.noise);
+        scene_init(&sc, &s, 0, 0.05, k == 1 ? 0.02 : 1.0);
+        const int m = k == 1 ? 20 : 30;
+        if (k != 1) fill_blocks(sc.H, sc.seed, sc.noise);
         else scene_fill(&sc);
-        long lu = tp_counter_get("hess.lu_fallback"), ld = tp_counter_get("hess.ldlt_fallback");
-        if (k == 1) { /* two below zero (one in H): the lifts suffice, the count comes free */
-            const double sh2 = -0.5 * (sc.w0[1] + sc.w0[2]);
-            assert_true(check_factor(&sc, sh2, TP_FACTOR_SOLVE) >= 1);
-            assert_int_equal(tp_counter_get("hess.lu_fallback"), lu);
+        double shift = -0.5 * (sc.w0[m - 1] + sc.w0[m]);
+        if (k == 2) { /* zero diagonal: A's own spectrum decides, no shift */
+            double *blk = tp_hess_blocks(sc.H);
+            for (int v = 0; v < NV; v++) {
+                int b = tp_hess_block_index(sc.H, v, v);
+                for (int a = 0; a < 3; a++) blk[9 * b + 4 * a] = 0;
+            }
+            shift = 0;
         }
-        const double shift = -0.5 * (sc.w0[m - 1] + sc.w0[m]);
-        const int ref = check_factor(&sc, shift, TP_FACTOR_SOLVE); /* the dense count */
-        assert_true(ref >= m - 1); /* the gauge term lifts at most one */
-        assert_int_equal(tp_counter_get("hess.lu_fallback"), lu + 1);
-        assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld);
-        tp_factor_info fi;
-        assert_int_equal(tp_hess_factor(sc.H, shift, TP_FACTOR_SOLVE, &fi), TP_OK);
-        assert_int_equal(fi.neg, -1);
-        assert_true(fi.nnzL > 0);
-        assert_int_equal(check_factor(&sc, shift, TP_FACTOR_LLT), ref); /* LDL^T counts */
+        long ld = tp_counter_get("hess.ldlt_fallback");
+        if (k == 1) { /* two below zero (one in H): the lifts suffice */
+            const double sh2 = -0.5 * (sc.w0[1] + sc.w0[2]);
+            assert_true(check_factor(&sc, sh2, TP_FACTOR_LLT) >= 1);
+            assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld);
+        }
+        const int ref = check_factor(&sc, shift, TP_FACTOR_LLT); /* the dense count, asserted */
+        if (k == 1) assert_true(ref >= m - 1); /* the gauge term lifts at most one */
+        if (k == 2) assert_true(ref > 0);
         assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld + 1);
+        const long f0 = tp_counter_get("hess.factor"), l0 = tp_counter_get("hess.lift");
+        assert_int_equal(check_factor(&sc, shift, TP_FACTOR_LDLT), ref); /* the LDL^T alone */
+        assert_int_equal(check_factor(&sc, shift, TP_FACTOR_LLT), ref); /* one attempt, then the LDL^T */
+        assert_int_equal(tp_counter_get("hess.ldlt_fallback"), ld + 2);
+        assert_int_equal(tp_counter_get("hess.factor"), f0 + 2);
+        assert_int_equal(tp_counter_get("hess.lift"), l0);
         scene_free(&sc);
     }
 }
@@ -402,7 +410,7 @@ static void test_solve_mode_lu(void **state)
 /* tp_hess_definite_at (linalg.h): true exactly for a definite factorization
  * at that shift with the roll lift alone, the one the continuation may use
  * in place of the point's (tube_ops.c, op_factored): not at another shift,
- * not for an indefinite H, an LDL^T, an LU, or a factorization that carries
+ * not for an indefinite H, an LDL^T, or a factorization that carries
  * coordinate lifts. */
 static void test_definite_at(void **state)
 {
@@ -421,8 +429,9 @@ static void test_definite_at(void **state)
     assert_false(tp_hess_definite_at(sc.H, sh));
     /* two modes below zero: lifts or a fallback, never "definite" */
     const double neg = -0.5 * (sc.w0[1] + sc.w0[2]);
-    for (int mode = 0; mode < 5; mode++) {
-        assert_int_equal(tp_hess_factor(sc.H, neg, mode, &fi), TP_OK);
+    const int modes[] = { TP_FACTOR_LLT, TP_FACTOR_LDLT, TP_FACTOR_LLT_ONLY, TP_FACTOR_LLT_TRY, TP_FACTOR_LLT_KEPT };
+    for (int q = 0; q < 5; q++) {
+        assert_int_equal(tp_hess_factor(sc.H, neg, modes[q], &fi), TP_OK);
         assert_false(tp_hess_definite_at(sc.H, neg));
     }
     /* definite again, but TP_FACTOR_LLT brings the lifts it remembered */
@@ -484,8 +493,8 @@ static void test_memory_round_trip(void **state)
     assert_int_equal(tp_hess_memory_set(b.H, &m), TP_OK);
     tp_hess_memory_get(b.H, &m2);
     assert_memory_equal(&m, &m2, sizeof m);
-    assert_int_equal(tp_hess_factor(a.H, neg, TP_FACTOR_SOLVE, &fa), TP_OK);
-    assert_int_equal(tp_hess_factor(b.H, neg, TP_FACTOR_SOLVE, &fb), TP_OK);
+    assert_int_equal(tp_hess_factor(a.H, neg, TP_FACTOR_LLT, &fa), TP_OK);
+    assert_int_equal(tp_hess_factor(b.H, neg, TP_FACTOR_LLT, &fb), TP_OK);
     assert_int_equal(fa.neg, fb.neg);
     double xa[N3], xb[N3];
     assert_int_equal(tp_hess_solve(a.H, a.b, xa), TP_OK);
@@ -498,7 +507,7 @@ static void test_memory_round_trip(void **state)
     bad.base[0] = 1; /* not a vertex's first coordinate */
     assert_int_equal(tp_hess_memory_set(b.H, &bad), TP_ERR_INPUT);
     bad = m;
-    bad.lu_back = 2;
+    bad.fell_back = 2;
     assert_int_equal(tp_hess_memory_set(b.H, &bad), TP_ERR_INPUT);
     tp_hess_memory_get(b.H, &m2);
     tp_hess_memory after;
@@ -513,7 +522,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_roll_both_signs),
         cmocka_unit_test(test_random_negative),
-        cmocka_unit_test(test_solve_mode_lu),
+        cmocka_unit_test(test_fallback_ldlt),
         cmocka_unit_test(test_definite_at),
         cmocka_unit_test(test_memory_round_trip),
         cmocka_unit_test(test_llt_kept),

@@ -486,8 +486,9 @@ static void check_pairs(tp_hess *H, int nv, const double *F, const double *ev, c
 
 /* A zero (or soft) mode of the sparse part lifted by a gauge term, next to
  * an ordinary low-rank term: plain SMW would cancel terms of size
- * 1/lambda_min(A); the deflated SMW must keep the residual at round-off, the
- * inertia exact, and the eigen-solver must see the physical spectrum. */
+ * 1/lambda_min(A); the roll lift (every mode, factor.c) must keep the
+ * residual at round-off without deflation or refinement, the inertia exact,
+ * and the eigen-solver must see the physical spectrum. */
 static void test_gauge_nearsingular(void **state)
 {
     (void)state;
@@ -528,22 +529,17 @@ static void test_gauge_nearsingular(void **state)
             tp_factor_info fi;
             assert_int_equal(tp_hess_factor(H, shift, mode, &fi), TP_OK);
             /* A itself is indefinite for offs <= 0 (0: its sign is round-off);
-             * the roll lift makes every mode but LDL^T factor A + K > 0 */
+             * the roll lift makes A + K > 0 in every mode */
             assert_int_equal(fi.posdef, 1);
             assert_int_equal(fi.neg, 0);
-            /* the lifted LL^T pins the roll (factor.c), the Cholesky-only one
-             * too: nothing near-null is left to deflate, and the solve needs
-             * no refinement; LDL^T of A deflates */
-            int lifted = mode != TP_FACTOR_LDLT;
-            if (lifted) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
-            else if (t < 3) assert_int_equal(tp_counter_get("hess.smw_deflate"), d0 + 1);
+            /* every mode pins the roll (factor.c): nothing near-null is left
+             * to deflate, and the solve needs no refinement */
+            assert_int_equal(tp_counter_get("hess.smw_deflate"), d0);
             assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
             /* the full matrix is well conditioned (cond < 1e3): a stable
              * solve leaves ~1e-14; plain SMW lost 1e-2 here */
             assert_true(rel_residual(H, nv, F, x, b) < 1e-12);
-            /* 1e-5: below the deflation threshold, refinement takes over */
-            if (t == 3 && !lifted) assert_true(tp_counter_get("hess.refine") > r0);
-            if (lifted) assert_int_equal(tp_counter_get("hess.refine"), r0);
+            assert_int_equal(tp_counter_get("hess.refine"), r0);
         }
         /* the gauge mode is deflated: the reference is the dense spectrum
          * with the gauge eigenvalue pushed out of the way (+1e3 v v^T) */

@@ -3,7 +3,7 @@
 # Makefile when a dependency is missing; safe to run again (apt skips what is
 # already there). Needs root (or sudo) and Debian's package archive.
 set -eu
-PKGS="build-essential pkg-config libsuitesparse-dev libarpack2-dev liblapacke-dev
+PKGS="build-essential pkg-config libsuitesparse-dev libmumps-seq-dev libarpack2-dev liblapacke-dev
 libopenblas-dev libfftw3-dev libinih-dev libcjson-dev libcmocka-dev python3-matplotlib
 clang libclang-rt-14-dev"
 SUDO=""

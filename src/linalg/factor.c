@@ -25,21 +25,18 @@
  * the roll lift TP_FACTOR_LLT_ONLY answered for A, whose roll mode has a
  * round-off sign, and its solves deflated that near-null direction and
  * refined: 2.5 steps per eigen-solver solve, bench item 5.)
- * TP_FACTOR_LDLT: simplicial LDL^T
- * without pivoting; by Sylvester's law the number of negative D(j) is the
- * number of negative eigenvalues of A (10-16 times an LL^T at 2-4e4
- * vertices). TP_FACTOR_LLT: LL^T of the lifted sparse part (below), which
- * gives the exact inertia and a usable factorization for any nonsingular H;
- * LDL^T only when TP_LIFT_TRIES LL^T attempts do not make it definite
- * ("hess.ldlt_fallback"). The supernodal and the simplicial factor each
- * have their own cholmod_factor, analysed on first use only.
+ * TP_FACTOR_LDLT: MUMPS's multifrontal LDL^T with 1x1 and 2x2 pivots
+ * (ldlt.c) of A plus the roll lift; by Sylvester's law its negative
+ * pivots count neg(A + K) (1.5 LL^Ts at 2e4 vertices). TP_FACTOR_LLT:
+ * LL^T of the lifted sparse part (below), which gives the exact inertia
+ * and a usable factorization for any nonsingular H; the LDL^T where
+ * TP_LIFT_TRIES LL^T attempts do not make it definite
+ * ("hess.ldlt_fallback"), with the same answers. The supernodal LL^T is
+ * analysed once (CHOLMOD's analysis, its fill-reducing order handed to the
+ * LDL^T too); MUMPS analyses whenever it starts an instance (ldlt.c).
  * TP_FACTOR_LLT_KEPT: the lifted LL^T's first attempt alone (the roll lift
  * and the kept coordinate lifts, none added), no fallback: one LL^T that
  * answers for H wherever the kept lifts suffice.
- * TP_FACTOR_SOLVE: TP_FACTOR_LLT for callers that need only the solves
- * (the corrector, the switch's reference): where the lifts fail, UMFPACK's
- * LU of A plus the roll lift (lu.c, "hess.lu_fallback") instead of the
- * LDL^T, its inertia unknown (neg = -1).
  *
  * Low-rank terms. With W = A^-1 U and S = C^-1 + U^T W (smw.c),
  *   neg(A + U C U^T) = neg(A) + pos(S) - r                      (Haynsworth)
@@ -96,20 +93,19 @@
  *
  * Failure modes. Non-finite block or shift values: TP_ERR_NUMERIC; an
  * unknown mode: TP_ERR_INPUT. An indefinite matrix is not an error
- * (info->posdef = 0). A zero pivot in LDL^T (CHOLMOD stops there and zeroes
- * the rest of D) leaves the inertia unknown: neg = -1, no solve possible;
- * with low-rank terms the same holds even if they would make H regular (a
- * zero pivot of the LL^T, in TP_FACTOR_LLT, is lifted like a negative one).
- * A NaN pivot: TP_ERR_NUMERIC. A singular S: neg exact, posdef = 0, no
- * solve. CHOLMOD's own failures: TP_ERR_NOMEM or TP_ERR_INTERNAL with its
- * status; smw.c's errors pass through. Any error leaves no usable
- * factorization (neg = -1).
+ * (info->posdef = 0). A null pivot in the LDL^T (B singular, ldlt.c)
+ * leaves the inertia unknown: neg = -1, no solve possible; with low-rank
+ * terms the same holds even if they would make H regular (a zero pivot of
+ * the LL^T, in TP_FACTOR_LLT, is lifted like a negative one). A singular
+ * S: neg exact, posdef = 0, no solve. CHOLMOD's and MUMPS's own failures:
+ * TP_ERR_NOMEM or TP_ERR_INTERNAL with their status; smw.c's errors pass
+ * through. Any error leaves no usable factorization (neg = -1).
  *
  * Counters. "hess.factor" (calls), "hess.nnzL" (nonzeros of the first
  * factor analysed, once), "hess.lift" (coordinate lifts added or raised:
  * one more LL^T each), "hess.lifted" (factorizations completed with
  * coordinate lifts in place), "hess.ldlt_fallback" (TP_FACTOR_LLT ending in
- * simplicial LDL^T); timer "linalg.factor".
+ * the LDL^T); timer "linalg.factor".
  */
 #include "linalg/hess_impl.h"
 
@@ -197,64 +193,64 @@ static void apply_lifts(tp_hess *H, int nact)
 
 typedef struct { int ok, posdef, zero_pivot, neg, minor; } fact_result;
 
-/* Numeric factorization of A in the given mode (analysing on first use). */
-static int factor_A(tp_hess *H, int mode, fact_result *res)
+/* CHOLMOD's supernodal analysis of the LL^T, once: its fill-reducing order
+ * serves the LDL^T too. */
+static int analyse(tp_hess *H)
+{
+    if (H->L) return TP_OK;
+    cholmod_common *cc = &H->cc;
+    cc->supernodal = CHOLMOD_SUPERNODAL;
+    H->L = cholmod_l_analyze(H->A, cc);
+    if (!H->L) {
+        int code = cc->status == CHOLMOD_OUT_OF_MEMORY ? TP_ERR_NOMEM : TP_ERR_INTERNAL;
+        tp_error_set(code, "hess: cholmod_analyze failed (status %d)", cc->status);
+        return code;
+    }
+    H->lnz = cc->lnz;
+    if (!H->lnz_reported) {
+        tp_count("hess.nnzL", (long)cc->lnz);
+        H->lnz_reported = 1;
+    }
+    return TP_OK;
+}
+
+/* The numeric LL^T of A as filled (quick return where it is not definite). */
+static int llt_A(tp_hess *H, fact_result *res)
 {
     cholmod_common *cc = &H->cc;
     res->ok = res->posdef = res->zero_pivot = 0;
     res->neg = -1;
     res->minor = H->n;
-    if (!H->L[mode]) {
-        cc->supernodal = (mode == TP_FACTOR_LLT) ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
-        H->L[mode] = cholmod_l_analyze(H->A, cc);
-        if (!H->L[mode]) {
-            int code = cc->status == CHOLMOD_OUT_OF_MEMORY ? TP_ERR_NOMEM : TP_ERR_INTERNAL;
-            tp_error_set(code, "hess: cholmod_analyze failed (status %d)", cc->status);
-            return code;
-        }
-        H->lnz[mode] = cc->lnz;
-        if (!H->lnz_reported) {
-            tp_count("hess.nnzL", (long)cc->lnz);
-            H->lnz_reported = 1;
-        }
-    }
-    cholmod_factor *L = H->L[mode];
+    int rc = analyse(H);
+    if (rc) return rc;
     cc->final_asis = 1;
     cc->final_ll = 0;
     cc->quick_return_if_not_posdef = 1;
-    cholmod_l_factorize(H->A, L, cc);
+    cholmod_l_factorize(H->A, H->L, cc);
     if (cc->status < CHOLMOD_OK) {
         int code = cc->status == CHOLMOD_OUT_OF_MEMORY ? TP_ERR_NOMEM : TP_ERR_INTERNAL;
         tp_error_set(code, "hess: cholmod_factorize failed (status %d)", cc->status);
         return code;
     }
-    int n = H->n;
-    res->minor = (int)L->minor;
-    int failed = cc->status == CHOLMOD_NOT_POSDEF || (int)L->minor < n;
-    if (mode == TP_FACTOR_LLT) {
-        res->posdef = !failed;
-        res->ok = !failed;
-        if (!failed) res->neg = 0;
-        return TP_OK;
-    }
-    if (failed) { /* D(minor) == 0; CHOLMOD zeroed the rest of D */
-        res->zero_pivot = 1;
-        return TP_OK;
-    }
-    const SuiteSparse_long *Lp = L->p;
-    const double *Lx = L->x;
-    int neg = 0;
-    for (int j = 0; j < n; j++) {
-        double d = Lx[Lp[j]];
-        if (!isfinite(d)) {
-            tp_error_set(TP_ERR_NUMERIC, "hess: LDL^T pivot %d of %d is %g", j, n, d);
-            return TP_ERR_NUMERIC;
-        }
-        neg += d < 0;
-    }
-    res->ok = 1;
-    res->neg = neg;
-    res->posdef = neg == 0;
+    res->minor = (int)H->L->minor;
+    int failed = cc->status == CHOLMOD_NOT_POSDEF || (int)H->L->minor < H->n;
+    res->posdef = res->ok = !failed;
+    if (!failed) res->neg = 0;
+    return TP_OK;
+}
+
+/* The LDL^T (ldlt.c) of A as filled, in the LL^T's order: neg(A), or a
+ * zero pivot (singular A: no count, no solve). */
+static int ldlt_A(tp_hess *H, fact_result *res)
+{
+    res->ok = res->posdef = res->zero_pivot = 0;
+    res->neg = -1;
+    res->minor = H->n;
+    int rc = analyse(H);
+    if (!rc) rc = tph_ldl_factor(H, H->L->Perm, &res->ok, &res->neg);
+    if (rc) return rc;
+    res->zero_pivot = !res->ok;
+    res->posdef = res->ok && res->neg == 0;
     return TP_OK;
 }
 
@@ -280,7 +276,7 @@ static double pow4_above(double x)
 static int add_lift(tp_hess *H, int minor)
 {
     if (minor < 0 || minor >= H->n) return 0;
-    const SuiteSparse_long *perm = H->L[TP_FACTOR_LLT]->Perm;
+    const SuiteSparse_long *perm = H->L->Perm;
     int col = perm ? (int)perm[minor] : minor;
     double k0 = pow4_above(H->anorm0 > 0 ? H->anorm0 : 1);
     for (int l = 0; l < H->nlift; l++) {
@@ -330,47 +326,48 @@ static int roll_lift(tp_hess *H)
     return 1;
 }
 
-enum { FB_NONE, FB_LDLT, FB_LU }; /* what factor_lifted does where the lifts fail */
+/* A = sparse part + shift I plus the roll lift alone. */
+static int fill_rolled(tp_hess *H, double shift)
+{
+    int rc = fill_values(H, shift);
+    if (rc) return rc;
+    int nroll = roll_lift(H);
+    apply_lifts(H, nroll);
+    H->roll_act = nroll;
+    return TP_OK;
+}
 
-/* At most one factor holds values at a time: at 1e5 vertices the LL^T's,
- * the LDL^T's and the LU's are about 1, 1 and 2 GB. A factorization starts
- * by freeing the LDL^T's and the LU's (the last factorization is void from
- * then on), and a fallback frees the failed LL^T's first. A CHOLMOD factor
- * goes back to its symbolic analysis (refactoring reallocates the values),
- * the LU keeps its symbolic object. keep: the L[] index whose values stay,
- * or -1. */
+/* At most one factor holds values at a time: at 1e5 vertices the LL^T's
+ * and the LDL^T's are about 1 GB each. A factorization starts by freeing
+ * the one it does not use (the last factorization is void from then on),
+ * and a fallback frees the failed LL^T's first. The CHOLMOD factor goes
+ * back to its symbolic analysis (refactoring reallocates the values), the
+ * MUMPS instance ends (ldlt.c). keep: TP_FACTOR_LLT or TP_FACTOR_LDLT, the
+ * factor whose values stay, or -1. */
 static void release_values(tp_hess *H, int keep)
 {
-    for (int m = 0; m < 2; m++) {
-        cholmod_factor *L = H->L[m];
-        if (m == keep || !L || L->xtype == CHOLMOD_PATTERN) continue;
+    cholmod_factor *L = H->L;
+    if (keep != TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN)
         cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
-    }
-    tph_lu_release(H);
+    if (keep != TP_FACTOR_LDLT) tph_ldl_release(H);
 }
 
 /* LL^T of B = A + K (the roll lift, then the remembered coordinate lifts).
  * TP_FACTOR_LLT: lifting the failing coordinate and refactoring (at most
- * TP_LIFT_TRIES attempts in all), then LDL^T of A itself (fb = FB_LDLT), or
- * the LU of A plus the roll lift (FB_LU, TP_FACTOR_SOLVE: pinning the roll
- * keeps B regular). The coordinate
- * lifts stay remembered after a fallback: the next factorization starts
- * with them and adds the rest (approaching an instability, where A's soft
- * modes dip below 0 one after the other, the lifts of two or three
- * factorizations add up to a set that works for the rest). Right after a
- * fallback, though, the first attempt is the only one: on an unstable stretch
- * (H itself indefinite, its negative modes soft and many-fold: a wrinkling
- * band) coordinate lifts do not converge and every attempt would be lost;
- * that one failed LL^T is the probe that notices the return to a stable
- * branch (a fallback at a definite H lets the lifts try again next time).
- * TP_FACTOR_SOLVE keeps its own flag (lu_back): after an LU, one attempt
- * before the next (on the quick start's reference, four attempts and the
- * LU cost as much as the LDL^T had: 61 s against 66 s); its inertia is
- * unknown, so it does not touch TP_FACTOR_LLT's. */
-static int factor_lifted(tp_hess *H, double shift, int fb, int tries_max, fact_result *res, int *used)
+ * TP_LIFT_TRIES attempts in all), then the LDL^T of A plus the roll lift
+ * (fallback = 1). The coordinate lifts stay remembered after a fallback:
+ * the next factorization starts with them and adds the rest (approaching
+ * an instability, where A's soft modes dip below 0 one after the other, the
+ * lifts of two or three factorizations add up to a set that works for the
+ * rest). Right after a fallback on an indefinite H, though, the first
+ * attempt is the only one: on an unstable stretch (its negative modes soft
+ * and many-fold: a wrinkling band) coordinate lifts do not converge and
+ * every attempt would be lost; that one failed LL^T is the probe that
+ * notices the return to a stable branch (a fallback at a definite H lets
+ * the lifts try again next time). */
+static int factor_lifted(tp_hess *H, double shift, int fallback, int tries_max, fact_result *res, int *used)
 {
-    const int back = fb == FB_LDLT ? H->fell_back : fb == FB_LU ? H->lu_back : 0;
-    const int tries = back ? 1 : tries_max;
+    const int tries = fallback && H->fell_back ? 1 : tries_max;
     int rc = fill_values(H, shift); /* ||A||_1 first: it scales the lifts */
     int nroll = rc ? 0 : roll_lift(H);
     *used = TP_FACTOR_LLT;
@@ -384,28 +381,16 @@ static int factor_lifted(tp_hess *H, double shift, int fb, int tries_max, fact_r
         memcpy(H->act + nroll, H->lifts, (size_t)H->nlift * sizeof *H->lifts);
         apply_lifts(H, nroll + H->nlift);
         H->roll_act = nroll;
-        rc = factor_A(H, TP_FACTOR_LLT, res);
+        rc = llt_A(H, res);
         if (fm < 0) fm = res->minor;
         if (res->posdef) break;
     }
-    if (!rc && !res->posdef && fb != FB_NONE) release_values(H, -1);
-    if (!rc && !res->posdef && fb == FB_LDLT) {
+    if (!rc && !res->posdef && fallback) {
+        release_values(H, -1);
         tp_count("hess.ldlt_fallback", 1);
         *used = TP_FACTOR_LDLT;
-        rc = fill_values(H, shift);
-        if (!rc) rc = factor_A(H, TP_FACTOR_LDLT, res);
-    } else if (!rc && !res->posdef && fb == FB_LU) {
-        tp_count("hess.lu_fallback", 1);
-        *used = TPH_MODE_LU;
-        rc = fill_values(H, shift);
-        int nr = rc ? 0 : roll_lift(H);
-        if (!rc) {
-            apply_lifts(H, nr);
-            H->roll_act = nr;
-            rc = tph_lu_factor(H, &res->ok);
-        }
-        res->posdef = 0;
-        res->neg = -1;
+        rc = fill_rolled(H, shift);
+        if (!rc) rc = ldlt_A(H, res);
     } else if (!rc && H->nlift > 0) {
         tp_count("hess.lifted", 1);
     }
@@ -425,7 +410,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     release_values(H, mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT);
     int rc = TP_OK;
     if (mode != TP_FACTOR_LLT && mode != TP_FACTOR_LDLT && mode != TP_FACTOR_LLT_ONLY && mode != TP_FACTOR_LLT_TRY &&
-        mode != TP_FACTOR_SOLVE && mode != TP_FACTOR_LLT_KEPT) {
+        mode != TP_FACTOR_LLT_KEPT) {
         tp_error_set(TP_ERR_INPUT, "hess_factor: unknown mode %d", mode);
         rc = TP_ERR_INPUT;
     } else if (!isfinite(shift)) {
@@ -435,21 +420,14 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 
     fact_result res = { 0 };
     int used = mode == TP_FACTOR_LDLT ? TP_FACTOR_LDLT : TP_FACTOR_LLT;
-    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY || mode == TP_FACTOR_SOLVE ||
-                mode == TP_FACTOR_LLT_KEPT)) {
-        const int fb = mode == TP_FACTOR_LLT ? FB_LDLT : mode == TP_FACTOR_SOLVE ? FB_LU : FB_NONE;
-        rc = factor_lifted(H, shift, fb, mode == TP_FACTOR_LLT_KEPT ? 1 : TP_LIFT_TRIES, &res, &used);
+    if (!rc && (mode == TP_FACTOR_LLT || mode == TP_FACTOR_LLT_TRY || mode == TP_FACTOR_LLT_KEPT)) {
+        rc = factor_lifted(H, shift, mode == TP_FACTOR_LLT, mode == TP_FACTOR_LLT_KEPT ? 1 : TP_LIFT_TRIES, &res, &used);
     } else if (!rc) {
-        rc = fill_values(H, shift);
-        if (!rc && mode == TP_FACTOR_LLT_ONLY) { /* the roll lift alone (header) */
-            int nroll = roll_lift(H);
-            apply_lifts(H, nroll);
-            H->roll_act = nroll;
-        }
-        if (!rc) rc = factor_A(H, used, &res);
+        rc = fill_rolled(H, shift); /* the roll lift alone (header) */
+        if (!rc) rc = used == TP_FACTOR_LDLT ? ldlt_A(H, &res) : llt_A(H, &res);
     }
     if (!rc) {
-        fi.nnzL = (long)(used == TPH_MODE_LU ? H->lu_nnz : H->lnz[used]);
+        fi.nnzL = (long)(used == TP_FACTOR_LDLT ? H->ldl_nnz : H->lnz);
         fi.minor = res.minor;
         H->mode = used;
         if (!res.ok) {
@@ -464,8 +442,7 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
             int posS = 0, zeroS = 0;
             rc = tph_smw_setup(H, &posS, &zeroS);
             if (!rc) {
-                /* Haynsworth: pos(D) = rank, the lifts' -k being negative
-                 * (an LU's neg(B) is unknown, so is H's) */
+                /* Haynsworth: pos(D) = rank, the lifts' -k being negative */
                 fi.neg = res.neg < 0 ? -1 : res.neg + posS - H->rank;
                 fi.posdef = fi.neg == 0 && zeroS == 0;
                 H->usable = zeroS == 0;
@@ -481,7 +458,6 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     }
     H->posdef = !rc && fi.posdef && H->usable;
     if (mode == TP_FACTOR_LLT) H->fell_back = used == TP_FACTOR_LDLT && fi.neg != 0;
-    if (mode == TP_FACTOR_SOLVE) H->lu_back = used == TPH_MODE_LU;
     if (info) *info = fi;
     tp_time_add("linalg.factor", tp_wtime() - t0);
     return rc;
@@ -500,7 +476,6 @@ void tp_hess_memory_get(const tp_hess *H, tp_hess_memory *m)
     memset(m, 0, sizeof *m);
     m->nlift = H->nlift;
     m->fell_back = H->fell_back;
-    m->lu_back = H->lu_back;
     for (int l = 0; l < H->nlift; l++) {
         const tph_lift *L = &H->lifts[l];
         m->base[l] = L->base;
@@ -515,8 +490,8 @@ int tp_hess_memory_set(tp_hess *H, const tp_hess_memory *m)
         tp_error_set(TP_ERR_INPUT, "factor memory: %d lifts, at most %d", m->nlift, TP_LIFT_MAX);
         return TP_ERR_INPUT;
     }
-    if ((m->fell_back != 0 && m->fell_back != 1) || (m->lu_back != 0 && m->lu_back != 1)) {
-        tp_error_set(TP_ERR_INPUT, "factor memory: fell_back %d and lu_back %d must be 0 or 1", m->fell_back, m->lu_back);
+    if (m->fell_back != 0 && m->fell_back != 1) {
+        tp_error_set(TP_ERR_INPUT, "factor memory: fell_back %d must be 0 or 1", m->fell_back);
         return TP_ERR_INPUT;
     }
     for (int l = 0; l < m->nlift; l++)
@@ -535,6 +510,5 @@ int tp_hess_memory_set(tp_hess *H, const tp_hess_memory *m)
         L->k = m->k[l];
     }
     H->fell_back = m->fell_back;
-    H->lu_back = m->lu_back;
     return TP_OK;
 }

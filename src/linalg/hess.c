@@ -190,6 +190,7 @@ tp_hess *tp_hess_create(const tp_mesh *m, int fixed_vertex, int max_rank)
     tp_count_declare("hess.factor");
     tp_count_declare("hess.solve");
     tp_count_declare("hess.ldlt_fallback");
+    tp_count_declare("hess.ldlt_regrow");
     tp_count_declare("hess.smw_deflate");
     tp_count_declare("hess.refine");
     tp_count_declare("hess.lift");
@@ -260,8 +261,8 @@ void tp_hess_free(tp_hess **Hp)
     if (!Hp || !*Hp) return;
     tp_hess *H = *Hp;
     cholmod_l_free_sparse(&H->A, &H->cc);
-    for (int m = 0; m < 2; m++) cholmod_l_free_factor(&H->L[m], &H->cc);
-    tph_lu_free(H);
+    cholmod_l_free_factor(&H->L, &H->cc);
+    tph_ldl_free(H);
     cholmod_l_free_dense(&H->X1, &H->cc);
     cholmod_l_free_dense(&H->Y1, &H->cc);
     cholmod_l_free_dense(&H->E1, &H->cc);

@@ -7,8 +7,8 @@
  *             terms' store, the full-coordinate product, MatrixMarket;
  *   factor.c  A's values, the CHOLMOD factorizations, the lifted LL^T and
  *             the inertia by Haynsworth's additivity;
- *   lu.c      UMFPACK's LU of the lifted sparse part, where a solve needs
- *             no inertia and the lifted LL^T fails (TP_FACTOR_SOLVE);
+ *   ldlt.c    MUMPS's LDL^T of the lifted sparse part, where the lifted
+ *             LL^T fails (an unstable branch) or TP_FACTOR_LDLT asks;
  *   smw.c     the low-rank columns (the model's terms and the lifts) by
  *             Sherman-Morrison-Woodbury: capacitance, deflation of A's
  *             near-null space, the solve and its residual refinement.
@@ -31,7 +31,6 @@
 #include <cholmod.h>
 
 #define TP_LIFT_MAX 8   /* coordinate lifts remembered: a few negative modes */
-#define TPH_MODE_LU 2   /* H->mode of an LU (lu.c): not an index of L[] */
 
 /* One term k w w^T of K: w a unit vector on the three free coordinates
  * base, base + 1, base + 2 of one vertex (its diagonal block: in the
@@ -57,26 +56,22 @@ struct tp_hess {
     int nlift, nlift_act, roll_act; /* roll_act: act[0] is the roll lift */
     tph_lift lifts[TP_LIFT_MAX], act[TP_LIFT_MAX + 1];
     int fell_back;          /* the last TP_FACTOR_LLT ended in LDL^T, H indefinite */
-    int lu_back;            /* the last TP_FACTOR_SOLVE ended in the LU */
     double anorm0;          /* ||A||_1 without the lifts */
     int cap;                /* SMW columns allocated in Uf, W (Qw: cap / 2) */
 
     cholmod_common cc;
     cholmod_sparse *A;
-    cholmod_factor *L[2];   /* indexed by TP_FACTOR_* */
-    double lnz[2];
+    cholmod_factor *L;      /* the supernodal LL^T (analysed on first use) */
+    double lnz;
     int lnz_reported;
 
-    /* the LU (lu.c): the full CSC of B (pattern built once, map to A's
-     * values), UMFPACK's symbolic (once) and numeric objects, nnz(L + U) */
-    SuiteSparse_long *lu_p, *lu_i;
-    long *lu_src;
-    double *lu_x, lu_nnz;
-    void *lu_sym, *lu_num;
+    /* the LDL^T (ldlt.c): MUMPS's instance, nnz of its last factor */
+    struct tph_ldl *ldl;
+    double ldl_nnz;
 
     /* the last factorization */
-    int mode;               /* factor holding A's factorization (L[] index, or
-                               TPH_MODE_LU), -1 none */
+    int mode;               /* factor holding A's factorization: TP_FACTOR_LLT
+                               (CHOLMOD's L) or TP_FACTOR_LDLT (MUMPS), -1 none */
     int usable;             /* solves allowed */
     double shift;           /* its shift */
     int posdef;             /* H + shift I found positive definite */
@@ -102,10 +97,12 @@ static inline int tph_free_index(const tp_hess *H, int v) { return v - (v > H->f
  * data, deflated when A is nearly singular along U. */
 int tph_smw_setup(tp_hess *H, int *posS, int *zeroS);
 
-/* lu.c */
-int tph_lu_factor(tp_hess *H, int *ok); /* of H->A as filled; *ok = 0: singular */
-int tph_lu_solve(tp_hess *H, const double *b, int ncol, double *x);
-void tph_lu_release(tp_hess *H); /* frees the numeric factor only */
-void tph_lu_free(tp_hess *H);
+/* ldlt.c: MUMPS's LDL^T of H->A as filled, in the order perm (CHOLMOD's
+ * Perm of the LL^T, or NULL); *ok = 0: singular (no solve), else *neg =
+ * neg(B). Release ends the instance (frees its factor); free ends it all. */
+int tph_ldl_factor(tp_hess *H, const SuiteSparse_long *perm, int *ok, int *neg);
+int tph_ldl_solve(tp_hess *H, const double *b, int ncol, double *x);
+void tph_ldl_release(tp_hess *H);
+void tph_ldl_free(tp_hess *H);
 
 #endif

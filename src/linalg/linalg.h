@@ -1,5 +1,6 @@
 /* linalg.h - the Hessian: a fixed block-sparse pattern, its CHOLMOD
- * factorization (analyze once, factorize many), low-rank terms applied by
+ * factorization (analyze once, factorize many; MUMPS's LDL^T where the
+ * Cholesky factor cannot be made definite), low-rank terms applied by
  * Sherman-Morrison-Woodbury, inertia, and the ARPACK shift-invert driver.
  *
  * The matrix represented is, on the full 3 nv coordinates,
@@ -25,9 +26,11 @@ typedef struct tp_hess tp_hess;
 enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                one-vertex terms that SMW takes back out ("lifts",
                                factor.c): the exact inertia and a usable factorization
-                               of any nonsingular H; simplicial LDL^T only as a last
-                               resort ("hess.ldlt_fallback") */
-       TP_FACTOR_LDLT = 1,  /* simplicial LDL^T: gives the inertia (10-16x an LL^T) */
+                               of any nonsingular H; where the lifts do not make the
+                               sparse part definite (an unstable branch), MUMPS's
+                               pivoted LDL^T (ldlt.c, "hess.ldlt_fallback"), which
+                               gives both as well */
+       TP_FACTOR_LDLT = 1,  /* MUMPS's LDL^T alone (1.5 LL^Ts): the inertia and the solves */
        TP_FACTOR_LLT_ONLY = 2, /* one LLT of the sparse part with the roll lift only:
                                   neither coordinate lifts nor LDL^T when that is not
                                   posdef (then posdef = 0, neg = -1), the exact inertia
@@ -37,16 +40,11 @@ enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
        TP_FACTOR_LLT_TRY = 3,    /* TP_FACTOR_LLT's lifted LLT, new lifts included, but no
                                     LDL^T: posdef = 0, neg = -1 when the lifts do not
                                     make it definite (shifted Newton's probe of H) */
-       TP_FACTOR_LLT_KEPT = 5,   /* one LLT with the roll lift and the coordinate lifts kept
+       TP_FACTOR_LLT_KEPT = 5 }; /* one LLT with the roll lift and the coordinate lifts kept
                                     from earlier factorizations, none added, no LDL^T:
                                     TP_FACTOR_LLT_ONLY's price, but it answers for H (exact
                                     inertia when it completes) wherever the kept lifts make
                                     the sparse part definite (shifted Newton between probes) */
-       TP_FACTOR_SOLVE = 4 };    /* TP_FACTOR_LLT where the inertia is not needed: where the
-                                    lifts do not make the sparse part definite, UMFPACK's
-                                    LU instead of the LDL^T (lu.c, "hess.lu_fallback");
-                                    then neg = -1, posdef = 0, and the factorization is
-                                    usable for solves unless H is singular */
 
 typedef struct tp_factor_info {
     int posdef;     /* 1 if H + shift I (restricted) is positive definite */
@@ -88,21 +86,20 @@ const double *tp_hess_lowrank(const tp_hess *H, int r, double *c, int *gauge);
  * an error only for memory/internal failures. */
 int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info);
 /* What a factorization carries over from the earlier ones (factor.c): the
- * coordinate lifts kept and whether the last TP_FACTOR_LLT and the last
- * TP_FACTOR_SOLVE fell back. It decides the next factorization's path (how
+ * coordinate lifts kept and whether the last TP_FACTOR_LLT fell back. It decides the next factorization's path (how
  * many LL^T attempts, with which lifts), hence its round-off, so a resumed
  * run restores it (checkpoint.h) to repeat the uninterrupted run's
  * factorizations. A lift is k e e^T on free coordinate base + dir. */
 #define TP_HESS_MEMORY_LIFTS 8
 typedef struct tp_hess_memory {
-    int nlift, fell_back, lu_back;
+    int nlift, fell_back;
     int base[TP_HESS_MEMORY_LIFTS], dir[TP_HESS_MEMORY_LIFTS];
     double k[TP_HESS_MEMORY_LIFTS];
 } tp_hess_memory;
 void tp_hess_memory_get(const tp_hess *H, tp_hess_memory *m);
 /* TP_ERR_INPUT, naming the field, when m does not fit H (count, coordinate
  * range, a base not a vertex's first coordinate, k not finite and > 0,
- * flags not 0 or 1); H is then unchanged. */
+ * fell_back not 0 or 1); H is then unchanged. */
 int tp_hess_memory_set(tp_hess *H, const tp_hess_memory *m);
 /* 1 if the factorization in place is of H + shift I (this shift exactly),
  * positive definite, with the roll lift alone: what TP_FACTOR_LLT_ONLY at

@@ -80,9 +80,9 @@ static cholmod_dense dense_view(double *x, int nrow, int ncol)
 static int chol_solve(tp_hess *H, double *b, int ncol, double *x, cholmod_dense **X,
                       cholmod_dense **Y, cholmod_dense **E)
 {
-    if (H->mode == TPH_MODE_LU) return tph_lu_solve(H, b, ncol, x);
+    if (H->mode == TP_FACTOR_LDLT) return tph_ldl_solve(H, b, ncol, x);
     cholmod_dense B = dense_view(b, H->n, ncol);
-    if (!cholmod_l_solve2(CHOLMOD_A, H->L[H->mode], &B, NULL, X, NULL, Y, E, &H->cc)) {
+    if (!cholmod_l_solve2(CHOLMOD_A, H->L, &B, NULL, X, NULL, Y, E, &H->cc)) {
         int code = H->cc.status == CHOLMOD_OUT_OF_MEMORY ? TP_ERR_NOMEM : TP_ERR_INTERNAL;
         tp_error_set(code, "hess: cholmod_solve2 failed (status %d)", H->cc.status);
         return code;

@@ -113,7 +113,6 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
             cJSON_AddItemToArray(ls, cJSON_CreateDoubleArray(t, 3));
         }
         cJSON_AddNumberToObject(fm, "fell_back", hm.fell_back);
-        cJSON_AddNumberToObject(fm, "lu_back", hm.lu_back);
     }
     cJSON_AddItemToObject(j, "summary", cJSON_Duplicate(r->summary, 1));
     char *s = cJSON_Print(j);

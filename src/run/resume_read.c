@@ -157,20 +157,20 @@ static int read_json_scalars(const cJSON *j, const char *pj, int nv, double v[K_
 }
 
 /* "factor_memory" (optional): {"lifts": [[base, dir, k], ...], "fell_back":
- * 0|1, "lu_back": 0|1}, integers where they must be; tp_hess_memory_set
- * checks the values against the Hessian (bend.c). */
+ * 0|1}, integers where they must be; tp_hess_memory_set checks the values
+ * against the Hessian (bend.c). The "lu_back" that checkpoints carried
+ * while UMFPACK's LU was a fallback is ignored: the LU is gone. */
 static int read_factor_memory(const cJSON *j, const char *pj, tp_hess_memory *hm)
 {
     memset(hm, 0, sizeof *hm);
     const cJSON *fm = cJSON_GetObjectItem(j, "factor_memory");
     if (!fm) return TP_OK;
-    const cJSON *ls = cJSON_GetObjectItem(fm, "lifts"), *fb = cJSON_GetObjectItem(fm, "fell_back"),
-                *lb = cJSON_GetObjectItem(fm, "lu_back");
+    const cJSON *ls = cJSON_GetObjectItem(fm, "lifts"), *fb = cJSON_GetObjectItem(fm, "fell_back");
     const int n = cJSON_IsArray(ls) ? cJSON_GetArraySize(ls) : -1;
-    if (!cJSON_IsObject(fm) || n < 0 || n > TP_HESS_MEMORY_LIFTS || !cJSON_IsNumber(fb) || !cJSON_IsNumber(lb) ||
-        (fb->valuedouble != 0 && fb->valuedouble != 1) || (lb->valuedouble != 0 && lb->valuedouble != 1)) {
-        tp_error_set(TP_ERR_INPUT, "%s: 'factor_memory' must hold 'lifts' (at most %d) and 'fell_back', 'lu_back' "
-                     "(0 or 1)", pj, TP_HESS_MEMORY_LIFTS);
+    if (!cJSON_IsObject(fm) || n < 0 || n > TP_HESS_MEMORY_LIFTS || !cJSON_IsNumber(fb) ||
+        (fb->valuedouble != 0 && fb->valuedouble != 1)) {
+        tp_error_set(TP_ERR_INPUT, "%s: 'factor_memory' must hold 'lifts' (at most %d) and 'fell_back' (0 or 1)", pj,
+                     TP_HESS_MEMORY_LIFTS);
         return TP_ERR_INPUT;
     }
     for (int l = 0; l < n; l++) {
@@ -192,7 +192,6 @@ static int read_factor_memory(const cJSON *j, const char *pj, tp_hess_memory *hm
     }
     hm->nlift = n;
     hm->fell_back = (int)fb->valuedouble;
-    hm->lu_back = (int)lb->valuedouble;
     return TP_OK;
 }
 

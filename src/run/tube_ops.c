@@ -8,11 +8,9 @@
  * (factor.c), which factors an indefinite nonsingular H and gives its exact
  * inertia at Cholesky's price, whether or not the caller asks for the
  * inertia (the chord corrector and the switch's reference do not; describe,
- * event location and switching do). Where the lifts do not make the sparse
- * part definite (an unstable branch), linalg falls back by itself: to the
- * simplicial LDL^T when the inertia is asked for (TP_FACTOR_LLT,
- * "hess.ldlt_fallback"), to UMFPACK's LU when it is not (TP_FACTOR_SOLVE,
- * "hess.lu_fallback"; then neg = -1).
+ * event location and switching do: counted apart). Where the lifts do not
+ * make the sparse part definite (an unstable branch), linalg falls back by
+ * itself to MUMPS's pivoted LDL^T ("hess.ldlt_fallback"), inertia included.
  * Eigenpairs: ARPACK
  * shift-invert at sigma slightly below zero (minus the floor shift), so the
  * eigenvalues nearest zero, negative ones included, converge first; where
@@ -77,7 +75,7 @@ static int op_factor(void *ctx, const double *x, double lam, int want_inertia, t
     set_load(t, lam);
     const double s = TP_SHIFT_FLOOR * t->r->u.ks;
     int rc = tp_model_hessian(t->r->model, x, t->r->H);
-    if (!rc) rc = tp_hess_factor(t->r->H, s, want_inertia ? TP_FACTOR_LLT : TP_FACTOR_SOLVE, fi);
+    if (!rc) rc = tp_hess_factor(t->r->H, s, TP_FACTOR_LLT, fi);
     tp_count(want_inertia ? "tube.factor_inertia" : "tube.factor_solve", 1);
     if (!rc && fi->posdef) fi->neg = 0;
     return rc;
