@@ -25,6 +25,8 @@
 #    Weingarten's lambda_sw R; states and mws_before_kink for an MWS-then-kink run (1), a
 #    wrinkling-then-kink run (0), a run stopped at a folded innermost line (0) and runs with
 #    neither (empty); wavelength.png; a corrupt or missing branch.csv named, the run left out;
+#  - with $TP_BIN, the program waits passively where OMP_WAIT_POLICY is unset and keeps a
+#    value set (tubepath version reports the runtime's threads);
 #  - tools/sweep --slurm writes an array script of 3 x 2 = 6 tasks, a 6-line index, and runs
 #    nothing;
 #  - tp_cmd_plot (compiled here with a tiny driver, if gcc exists) finds tools/ through
@@ -197,6 +199,18 @@ EOF
     else fail "plot.py's Qiu onset differs from tubepath theory's"; fi
 else
     echo "skip: no usable tubepath binary for the theory cross-check"
+fi
+
+# The program's threads (src/cli/main.c): with OMP_WAIT_POLICY unset it runs itself again with
+# passive waiting (libgomp reads the variable only when it loads); a value set is kept; the
+# OpenMP and OpenBLAS counts are those asked for.
+if [ -x "$BIN" ]; then
+    v1=$(env -u OMP_WAIT_POLICY OMP_NUM_THREADS=2 OPENBLAS_NUM_THREADS=1 "$BIN" version | sed -n 2p)
+    v2=$(OMP_WAIT_POLICY=active OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=2 "$BIN" version | sed -n 2p)
+    if [ "$v1" = "threads: OpenMP 2 (OMP_WAIT_POLICY passive), OpenBLAS 1" ] \
+       && [ "$v2" = "threads: OpenMP 1 (OMP_WAIT_POLICY active), OpenBLAS 2" ]; then
+        ok "threads: passive waiting where OMP_WAIT_POLICY is unset, a set value kept"
+    else fail "threads: version reports '$v1' and '$v2'"; fi
 fi
 
 # ---- a real bending run: profiles/ on disk, ry.png and the curvature maps -------------------

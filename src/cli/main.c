@@ -11,9 +11,12 @@
  * printed), 2 bad input (case file, option, output directory), before any
  * work starts.
  */
+#include <errno.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "analysis/theory.h"
 #include "cli/cli.h"
@@ -90,8 +93,27 @@ static int cmd_run(int argc, char **argv)
     return tp_run_case(&c, &fl);
 }
 
+/* Threads (README). OpenMP threads that spin at the barriers of the
+ * assembly hold the cores the BLAS of the next factorization runs on: at
+ * 10k vertices a Newton iteration with 2 OpenMP and 2 OpenBLAS threads took
+ * 0.512 s spinning against 0.405 s waiting passively (bench item 14), and a
+ * 26k run spent 19% of its time in the kernel. libgomp reads
+ * OMP_WAIT_POLICY when it loads, before main, so where the variable is
+ * unset the program sets it to passive and executes itself again (the same
+ * process, arguments and otherwise the same environment); a value the user
+ * set is kept. */
+static void wait_passively(char **argv)
+{
+    if (getenv("OMP_WAIT_POLICY") || setenv("OMP_WAIT_POLICY", "passive", 1) != 0) return;
+    execv("/proc/self/exe", argv);
+    fprintf(stderr, "tubepath: warning: could not run again with OMP_WAIT_POLICY=passive (%s): idle OpenMP threads "
+                    "spin, set the variable yourself\n", strerror(errno));
+    unsetenv("OMP_WAIT_POLICY");
+}
+
 int main(int argc, char **argv)
 {
+    wait_passively(argv);
     if (argc < 2) { usage(stderr); return 2; }
     const char *cmd = argv[1];
     if (!strcmp(cmd, "run")) return cmd_run(argc - 2, argv + 2);
@@ -106,7 +128,12 @@ int main(int argc, char **argv)
         return 0;
     }
     if (!strcmp(cmd, "--help") || !strcmp(cmd, "-h")) { usage(stdout); return 0; }
-    if (!strcmp(cmd, "version") || !strcmp(cmd, "--version")) { printf("tubepath %s\n", TP_VERSION); return 0; }
+    if (!strcmp(cmd, "version") || !strcmp(cmd, "--version")) {
+        const char *wp = getenv("OMP_WAIT_POLICY");
+        printf("tubepath %s\nthreads: OpenMP %d (OMP_WAIT_POLICY %s), OpenBLAS %d\n", TP_VERSION, omp_get_max_threads(),
+               wp ? wp : "unset", tp_blas_threads());
+        return 0;
+    }
     fprintf(stderr, "tubepath: unknown command '%s'\n", cmd);
     usage(stderr);
     return 2;

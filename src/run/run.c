@@ -294,6 +294,9 @@ static int run_body(tp_run *r_)
     tp_case_to_json(c, cJSON_AddObjectToObject(r.summary, "keys"));
     r.warnings = cJSON_AddArrayToObject(r.summary, "warnings");
     cJSON_AddNumberToObject(r.summary, "threads", omp_get_max_threads());
+    const char *wp = getenv("OMP_WAIT_POLICY");
+    cJSON_AddStringToObject(r.summary, "omp_wait_policy", wp ? wp : "unset");
+    cJSON_AddNumberToObject(r.summary, "blas_threads", tp_blas_threads());
 
     tp_phase_enter("setup");
     if (!r.resume) rc = tp_case_json_write(&r);
