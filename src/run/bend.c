@@ -124,6 +124,38 @@ static int hoop(bend *b, const double *x, double *kth)
     return tp_surface_curvature(b->r->mesh, x, p->c, b->axt, &co);
 }
 
+/* The switch's reference follows the known branch in TP_REF_STEPS equal
+ * steps of theta (h each) from the branch's last point; each step's Newton
+ * starts from a prediction instead of the last state: step 1 along the
+ * branch's tangent there (dx/dtheta = tx / tl, arclength.c), unless the
+ * point is near a fold (|tl| < 0.3, arclength.c's TP_NEAR_FOLD_TL, where
+ * the tangent comes from the bordered system and says little about x),
+ * then the secant through the last two states (x_k = 2 x_{k-1} - x_{k-2}).
+ * x holds x_{k-1} on entry and the prediction on return; prev keeps x_{k-1}
+ * for the next step. The prediction's error is O(h^2), the plain restart's
+ * O(h): on the quick start, eight plain steps took 21 factorizations, eight
+ * predicted ones 16, four predicted ones 8 (one per step), the reference
+ * the same to 1e-10 (bench item 14). */
+#define TP_REF_STEPS 4
+
+static void reference_predict(const tp_cont *c, int n, int k, double h, double *x, double *prev)
+{
+    if (k == 1) {
+        double tl, w, ds;
+        const double *tx, *warm;
+        tp_cont_snapshot(c, &tl, &w, &ds, &tx, &warm);
+        memcpy(prev, x, sizeof(double) * n);
+        if (tx && fabs(tl) >= 0.3)
+            for (int i = 0; i < n; i++) x[i] += h * tx[i] / tl;
+        return;
+    }
+    for (int i = 0; i < n; i++) {
+        const double xi = x[i];
+        x[i] = 2 * xi - prev[i];
+        prev[i] = xi;
+    }
+}
+
 /* The reference of theta_w: kappa_thth of the first instability's state. */
 static int set_reference(bend *b, const double *x)
 {
@@ -492,10 +524,10 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * from the event state itself, where H is singular along the mode,
          * Newton's step along the mode is round-off over round-off and can
          * land on the new stable branch, which then equals every candidate
-         * and the switch rejects them all - seen at p_hat 0.026) in eight
-         * equal steps of theta, each corrected by plain Newton (which
-         * converges to the unstable equilibrium as readily as to a stable
-         * one). It must come out unstable. If it comes out stable, Newton
+         * and the switch rejects them all - seen at p_hat 0.026) in
+         * TP_REF_STEPS equal steps of theta, each started from a prediction
+         * (reference_predict) and corrected by plain Newton (which converges
+         * to the unstable equilibrium as readily as to a stable one). It must come out unstable. If it comes out stable, Newton
          * left the known branch for another stable state (the branch folds
          * before the relaxation angle, as the sinusoidal branch does at p_hat
          * 0.026, or the step along the soft mode carried it off): that is no
@@ -531,14 +563,18 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                 int it;
                 double res = 0;
                 const double l0 = tp_cont_lambda(c);
-                for (int k = 1; k <= 8 && !rc && !noref; k++) {
-                    const double lk = l0 + (ev.lam + dl - l0) * k / 8;
+                const long f0 = tp_counter_get("hess.factor");
+                double *xp = tp_malloc(sizeof(double) * n);
+                if (!xp) rc = TP_ERR_NOMEM;
+                for (int k = 1; k <= TP_REF_STEPS && !rc && !noref; k++) {
+                    const double lk = l0 + (ev.lam + dl - l0) * k / TP_REF_STEPS;
                     if (tp_stop_signal) {
                         tp_error_set(TP_ERR_INTERRUPTED, "following the known branch interrupted by signal %d at "
                                      "theta %.6f deg", (int)tp_stop_signal, lk / DEG);
                         rc = TP_ERR_INTERRUPTED;
                         break;
                     }
+                    reference_predict(c, n, k, (ev.lam + dl - l0) / TP_REF_STEPS, xref, xp);
                     rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, 1, &it, &res);
                     if (!rc && !(res < b->co.ftol)) {
                         noref = "unconverged";
@@ -548,6 +584,8 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                                     id, lk / DEG, res, b->co.ftol);
                     }
                 }
+                free(xp);
+                cJSON_AddNumberToObject(e, "reference_factorizations", (double)(tp_counter_get("hess.factor") - f0));
                 tp_factor_info fr = { .neg = -1 };
                 if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
                 if (rc) { free(xref); tp_event_clear(&ev); return rc; }
