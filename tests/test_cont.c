@@ -581,7 +581,8 @@ static void test_envelope(void **s)
  * 1e-12) to the same state (their distance below 1e-9: both are within
  * about ftol / lambda_min of the root, and the buckled branch well past
  * P_cr is not soft), the chord version with chord steps taken and fewer
- * factorizations (8 against 32 when written). */
+ * factorizations (8 against 32 when written); at the round-off floor it
+ * stops without a confirming factorization. */
 static void test_chord_newton(void **s)
 {
     elastica el = { .N = 10, .EI = 1.0, .h = 0.1 };
@@ -615,6 +616,23 @@ static void test_chord_newton(void **s)
             tp_counter_get("cont.chord_steps") - c0);
     assert_true(tp_counter_get("cont.chord_steps") > c0);
     assert_true(fb < fa);
+
+    /* The round-off floor: from the root moved by 1e-9, one Newton step
+     * leaves a residual at round-off (quadratic convergence: ~1e-18 against
+     * a floor ~1e-16) after a step of ~1e-9 > xtol. The chord step that
+     * follows can no longer halve the residual but is itself below xtol:
+     * converged, with one factorization, not a second to confirm it. */
+    double root[10];
+    memcpy(root, xb, sizeof xb);
+    for (int i = 0; i < el.N; i++) xb[i] += 1e-9;
+    const long fl0 = tp_counter_get("cont.newton_floor");
+    d.nfactor = 0;
+    const double P = P0 * 1.04;
+    assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-10, 1e-12, 30, 1, &it, &res), TP_OK);
+    assert_true(res < 1e-10);
+    assert_int_equal(d.nfactor, 1);
+    assert_int_equal(tp_counter_get("cont.newton_floor"), fl0 + 1);
+    for (int i = 0; i < el.N; i++) assert_true(fabs(xb[i] - root[i]) < 1e-12);
 }
 
 int main(void)

@@ -56,8 +56,9 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
             for (int i = 0; i < n; i++) xt[i] = x[i] - d[i];
             if ((rc = ops->gradient(ops->ctx, xt, lam, g)) != TP_OK) break;
             double rt = rmsn(g, n, ops->nnode);
+            const double dc = rmsn(d, n, ops->nnode);
             if (isfinite(rt) && rt < 0.5 * r) {
-                step = rmsn(d, n, ops->nnode);
+                step = dc;
                 memcpy(x, xt, sizeof(double) * n);
                 r = rt;
                 *iters = it + 1;
@@ -66,6 +67,15 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
                 continue;
             }
             memcpy(g, g0, sizeof(double) * n);
+            /* The round-off floor: the force is below ftol and the chord
+             * step, which estimates the Newton correction left, below xtol,
+             * yet it no longer halves the residual. x meets both tests; a
+             * refactorization would only confirm it (it did, once per step
+             * of the switch's reference). */
+            if (r < ftol && dc < xtol) {
+                tp_count("cont.newton_floor", 1);
+                break;
+            }
         }
         if ((rc = ops->factor(ops->ctx, x, lam, 0, &fi)) != TP_OK) break;
         have = 1;

@@ -191,7 +191,9 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
 /* Newton on g(x, lam) = 0 at fixed lam (any equilibrium: the step is the
  * plain Newton step, damped by halving while the RMS residual grows). With
  * chord != 0 an iteration first tries a step on the last factorization and
- * refactors only when that step does not halve the residual (branch.c). */
+ * refactors only when that step does not halve the residual, unless the
+ * residual is below ftol and that step below xtol: converged at the
+ * round-off floor (branch.c). */
 int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int chord,
                    int *iters, double *res);
 

@@ -134,8 +134,9 @@ static int hoop(bend *b, const double *x, double *kth)
  * x holds x_{k-1} on entry and the prediction on return; prev keeps x_{k-1}
  * for the next step. The prediction's error is O(h^2), the plain restart's
  * O(h): on the quick start, eight plain steps took 21 factorizations, eight
- * predicted ones 16, four predicted ones 8 (one per step), the reference
- * the same to 1e-10 (bench item 14). */
+ * predicted ones 16, four predicted ones 8, and 6 once tp_cont_newton
+ * stopped at the round-off floor without refactoring; the reference the
+ * same to 1e-10 (bench item 14). */
 #define TP_REF_STEPS 4
 
 static void reference_predict(const tp_cont *c, int n, int k, double h, double *x, double *prev)
