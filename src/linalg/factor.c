@@ -191,7 +191,7 @@ static void apply_lifts(tp_hess *H, int nact)
     }
 }
 
-typedef struct { int ok, posdef, zero_pivot, neg, minor; } fact_result;
+typedef struct { int ok, posdef, neg, minor; } fact_result; /* ok 0: no usable factor (LL^T failed, or a null pivot) */
 
 /* CHOLMOD's supernodal analysis of the LL^T, once: its fill-reducing order
  * serves the LDL^T too. */
@@ -218,7 +218,7 @@ static int analyse(tp_hess *H)
 static int llt_A(tp_hess *H, fact_result *res)
 {
     cholmod_common *cc = &H->cc;
-    res->ok = res->posdef = res->zero_pivot = 0;
+    res->ok = res->posdef = 0;
     res->neg = -1;
     res->minor = H->n;
     int rc = analyse(H);
@@ -243,13 +243,12 @@ static int llt_A(tp_hess *H, fact_result *res)
  * zero pivot (singular A: no count, no solve). */
 static int ldlt_A(tp_hess *H, fact_result *res)
 {
-    res->ok = res->posdef = res->zero_pivot = 0;
+    res->ok = res->posdef = 0;
     res->neg = -1;
     res->minor = H->n;
     int rc = analyse(H);
     if (!rc) rc = tph_ldl_factor(H, H->L->Perm, &res->ok, &res->neg);
     if (rc) return rc;
-    res->zero_pivot = !res->ok;
     res->posdef = res->ok && res->neg == 0;
     return TP_OK;
 }

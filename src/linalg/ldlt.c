@@ -3,7 +3,7 @@
  * whose negative modes coordinate lifts do not clear. MUMPS (SYM = 2:
  * symmetric indefinite) pivots with 1x1 and 2x2 pivots under a threshold
  * test and runs its fronts on BLAS-3, so the factor is backward stable and
- * costs about what the supernodal LL^T does (bench item 14), where
+ * costs 1.5 supernodal LL^Ts (bench item 14), where
  * CHOLMOD's simplicial LDL^T without pivoting ran at about 1 GFlop/s (149 s
  * against 6.2 s at 113k vertices) and UMFPACK's LU, 3.7 LL^Ts, gave no
  * inertia. By Sylvester's law of inertia the number of negative pivots
@@ -138,13 +138,13 @@ static int start(tp_hess *H)
 
 int tph_ldl_factor(tp_hess *H, const SuiteSparse_long *perm, int *ok, int *neg)
 {
-    const double t0 = tp_wtime();
     *ok = 0;
     *neg = -1;
     int rc = TP_OK;
     if (!H->ldl && (rc = build(H, perm)) != TP_OK) return rc;
     struct tph_ldl *L = H->ldl;
     if (!L->live && (rc = start(H)) != TP_OK) return rc;
+    const double t0 = tp_wtime();
     L->factored = 0;
     L->id.a = (double *)H->A->x;
     for (int g = 0;; g++) {
