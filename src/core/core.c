@@ -58,10 +58,6 @@ double tp_wtime(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-int openblas_get_num_threads(void); /* OpenBLAS's own interface (cblas.h declares it beside CBLAS) */
-
-int tp_blas_threads(void) { return openblas_get_num_threads(); }
-
 #define TP_MAXCNT 256
 static struct { const char *name; int timer; long n; double t; } g_cnt[TP_MAXCNT];
 static int g_ncnt;

@@ -44,9 +44,6 @@ void *tp_calloc(size_t count, size_t size);
 /* Wall clock in seconds (monotonic). */
 double tp_wtime(void);
 
-/* The threads OpenBLAS (the factorizations' BLAS) runs with. */
-int tp_blas_threads(void);
-
 /* Counters and timers: one process-wide registry of named counters (calls,
  * iterations) and timers (seconds). Names are static strings such as
  * "stretch.hess" or "newton.iter"; the report lists them in first-use order.

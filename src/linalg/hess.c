@@ -164,6 +164,10 @@ static int build_csc(tp_hess *H)
     return TP_OK;
 }
 
+int openblas_get_num_threads(void); /* OpenBLAS's own interface (its cblas.h declares it beside CBLAS) */
+
+int tp_blas_threads(void) { return openblas_get_num_threads(); }
+
 tp_hess *tp_hess_create(const tp_mesh *m, int fixed_vertex, int max_rank)
 {
     if (!m || m->nv < 2 || fixed_vertex < 0 || fixed_vertex >= m->nv || max_rank < 0 ||

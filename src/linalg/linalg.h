@@ -23,6 +23,9 @@
 
 typedef struct tp_hess tp_hess;
 
+/* The threads OpenBLAS (the factorizations' BLAS) runs with. */
+int tp_blas_threads(void);
+
 enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                one-vertex terms that SMW takes back out ("lifts",
                                factor.c): the exact inertia and a usable factorization
