@@ -138,6 +138,14 @@ static int hoop(bend *b, const double *x, double *kth)
  * stopped at the round-off floor without refactoring; the reference the
  * same to 1e-10 (bench item 14). */
 #define TP_REF_STEPS 4
+/* Newton iterations per step. From an O(h^2) start Newton converges in two
+ * or three where it converges at all (the quick start: 6 factorizations
+ * for the four steps); where it does not, the known branch is nearly
+ * singular past a many-fold onset and the residual creeps (bend_p026 at
+ * 26k: 3.7e-8 against ftol 1e-9 after 30 iterations, at both bifurcations,
+ * 23 and 30 factorizations, each an LDL^T on that unstable branch). Ten
+ * iterations tell the two apart. */
+#define TP_REF_MAXIT 10
 
 static void reference_predict(const tp_cont *c, int n, int k, double h, double *x, double *prev)
 {
@@ -576,7 +584,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                         break;
                     }
                     reference_predict(c, n, k, (ev.lam + dl - l0) / TP_REF_STEPS, xref, xp);
-                    rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, 30, 1, &it, &res);
+                    rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, TP_REF_MAXIT, 1, &it, &res);
                     if (!rc && !(res < b->co.ftol)) {
                         noref = "unconverged";
                         tp_run_warn(r, "event %d: following the known branch, Newton stalled at theta %.6f deg "
