@@ -64,9 +64,6 @@ static int tangent_bordered(tp_cont *c, const double *x, double lam, const doubl
     return TP_OK;
 }
 
-/* Near a fold, tl below this: the tangent comes from the bordered system. */
-#define TP_NEAR_FOLD_TL 0.3
-
 /* Unit tangent at (x, lam), using the factorization just made there:
  * H b = g_lam, t = (-b, 1)/norm, oriented along (txo, tlo) if given, else
  * with sign(tl) = dir. Sets c->w on the first call. Where that fails (H

@@ -84,7 +84,7 @@ typedef struct tp_cont_ops {
      * singular. Optional (NULL: no fallback). The continuation uses it only
      * where bordering on H's factorization fails or is unreliable: a solve
      * that fails (zero pivot) or is non-finite, or a tangent whose lambda
-     * part falls below 0.3 (near a fold, arclength.c); counted
+     * part falls below TP_NEAR_FOLD_TL (near a fold, arclength.c); counted
      * "cont.bordered_tangent", "cont.bordered_corrector". */
     int (*bsolve)(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
                   const double *rhs, double rhs_l, double *y, double *yl);
@@ -137,6 +137,10 @@ typedef struct tp_event {
 } tp_event;
 
 typedef struct tp_cont tp_cont;
+
+/* Near a fold: a unit tangent whose lambda part |tl| is below this comes
+ * from the bordered system, and dx/dlambda = tx / tl says little there. */
+#define TP_NEAR_FOLD_TL 0.3
 
 /* Starts a branch at an equilibrium (x0, lam0) (copied). */
 tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const double *x0, double lam0);

@@ -50,7 +50,6 @@ struct tph_ldl {
     int live;          /* id initialised (JOB = -1) and analysed (JOB = 1) */
     int factored;      /* a factor is held (JOB = 2 succeeded) */
     int *irn, *jcn, *perm;
-    double nnz;        /* entries of the last factor */
 };
 
 static int mumps_error(const char *what, const DMUMPS_STRUC_C *id)
@@ -163,8 +162,7 @@ int tph_ldl_factor(tp_hess *H, const SuiteSparse_long *perm, int *ok, int *neg)
     }
     L->factored = 1;
     const int ef = L->id.infog[28]; /* INFOG(29): entries of the factor, millions if negative */
-    L->nnz = ef < 0 ? -1e6 * ef : (double)ef;
-    H->ldl_nnz = L->nnz;
+    H->ldl_nnz = ef < 0 ? -1e6 * ef : (double)ef;
     tp_time_add("linalg.ldlt", tp_wtime() - t0);
     if (L->id.infog[27] > 0) return TP_OK; /* INFOG(28): null pivots, B singular */
     *ok = 1;
@@ -190,7 +188,7 @@ int tph_ldl_solve(tp_hess *H, const double *b, int ncol, double *x)
 
 void tph_ldl_release(tp_hess *H)
 {
-    if (H->ldl && H->ldl->factored) terminate(H->ldl);
+    if (H->ldl) terminate(H->ldl);
 }
 
 void tph_ldl_free(tp_hess *H)

@@ -128,8 +128,8 @@ static int hoop(bend *b, const double *x, double *kth)
  * steps of theta (h each) from the branch's last point; each step's Newton
  * starts from a prediction instead of the last state: step 1 along the
  * branch's tangent there (dx/dtheta = tx / tl, arclength.c), unless the
- * point is near a fold (|tl| < 0.3, arclength.c's TP_NEAR_FOLD_TL, where
- * the tangent comes from the bordered system and says little about x),
+ * point is near a fold (|tl| < TP_NEAR_FOLD_TL, cont.h, where the tangent
+ * comes from the bordered system and says little about x),
  * then the secant through the last two states (x_k = 2 x_{k-1} - x_{k-2}).
  * x holds x_{k-1} on entry and the prediction on return; prev keeps x_{k-1}
  * for the next step. The prediction's error is O(h^2), the plain restart's
@@ -154,7 +154,7 @@ static void reference_predict(const tp_cont *c, int n, int k, double h, double *
         const double *tx, *warm;
         tp_cont_snapshot(c, &tl, &w, &ds, &tx, &warm);
         memcpy(prev, x, sizeof(double) * n);
-        if (tx && fabs(tl) >= 0.3)
+        if (tx && fabs(tl) >= TP_NEAR_FOLD_TL)
             for (int i = 0; i < n; i++) x[i] += h * tx[i] / tl;
         return;
     }
