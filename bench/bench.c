@@ -6,6 +6,7 @@
  *   bench eigs N         [--reps 3] [--theta D] [--sigma-ks S]  (sigma = S ks, default -1e-7)
  *   bench scaling        [--max N] [--sizes N1,N2,...] [--reps 3] [--state reference|pressurized]
  *   bench threads N      [--reps 5] [--theta D]
+ *   bench relax N        [--theta D]
  *   common: [--p P] [--steps S] [--L0 L] [-v]
  * Each prints one JSON line of results on stdout and one human line on stderr.
  *
@@ -54,6 +55,14 @@
  *    same pattern and cost per iteration without the pressure ramp, whose
  *    shifted iterations cost minutes at 10^5 vertices. "pressurized": after
  *    the ramp (tolerance 1e-8).
+ *  - relax: a relaxation's descent (tube_ops.c) from the pressurized
+ *    straight tube with the lids' target jumped to theta at once (a far
+ *    descent through negative curvature, as a snap's, though not one):
+ *    shifted Newton with step doublings alone, against L-BFGS on the
+ *    factored Hessian (lbfgs.c) followed by Newton, both to rms force 1e-9
+ *    and step 1e-10, from the same start; wall time, the factorizations'
+ *    share, gradients, and where they end (energy and rms distance: the
+ *    two may find different minima of a landscape this rough).
  *  - threads: the iteration under OpenMP x OpenBLAS thread counts (1,1),
  *    (2,1), (1,2), (2,2), repetitions interleaved across the settings so
  *    that a drifting background load affects all of them alike.
@@ -1369,6 +1378,91 @@ static int cmd_threads(const opts *o)
 
 /* ---- main ----------------------------------------------------------------- */
 
+/* ---- relax: a far descent, shifted Newton against L-BFGS ------------------- */
+
+/* One descent of the relaxation (tube_ops.c's after CG) from x: shifted
+ * Newton with step doublings alone (relax_descent = newton), or L-BFGS on
+ * the factored Hessian and Newton's confirmation (lbfgs). */
+static int relax_once(scene *s, int lbfgs, double *x, tp_solve_stats *tot, int *lbfgs_iter, double *wall)
+{
+    tp_solve_opts so = { .ftol = 1e-9, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1,
+                         .expand = 1 };
+    tp_solve_stats a = { 0 }, b;
+    double t0 = tp_wtime();
+    int rc = TP_OK;
+    if (lbfgs) {
+        tp_solve_opts sl = so;
+        sl.maxiter = 2000;
+        if ((rc = tp_lbfgs(s->M, s->H, x, &sl, &a)) != TP_OK) return rc;
+    }
+    if ((rc = tp_newton(s->M, s->H, x, &so, &b)) != TP_OK) return rc;
+    *wall = tp_wtime() - t0;
+    *tot = b;
+    tot->nfactor += a.nfactor;
+    tot->ngrad += a.ngrad;
+    tot->nshift += a.nshift;
+    tot->nexpand += a.nexpand;
+    tot->iter += a.iter; /* Newton's and L-BFGS's together */
+    *lbfgs_iter = a.iter;
+    return TP_OK;
+}
+
+static int cmd_relax(const opts *o)
+{
+    cJSON *out = line_new("relax");
+    scene s;
+    int rc = scene_create(&s, o);
+    if (!rc) rc = scene_pressurize(&s, o, 1e-10);
+    if (rc) { scene_free(&s); return line_error(out, rc); }
+    mesh_json(out, &s);
+    jnum(out, "theta_deg", o->theta_deg);
+    tp_model_params_of(s.M)->theta = o->theta_deg * DEG;
+    const int nv = s.m->nv, n = 3 * nv;
+    double *x0 = tp_malloc(sizeof(double) * n), *xl = tp_malloc(sizeof(double) * n);
+    if (!x0 || !xl) { free(x0); free(xl); scene_free(&s); return line_error(out, TP_ERR_NOMEM); }
+    memcpy(x0, s.x, sizeof(double) * n);
+    memcpy(xl, s.x, sizeof(double) * n);
+    tp_solve_stats sn, sl;
+    double tn = 0, tl = 0;
+    int it0 = 0, itl = 0;
+    const double tf0 = tp_timer_get("linalg.factor");
+    rc = relax_once(&s, 0, s.x, &sn, &it0, &tn);
+    const double tfn = tp_timer_get("linalg.factor") - tf0;
+    if (!rc) rc = relax_once(&s, 1, xl, &sl, &itl, &tl);
+    const double tfl = tp_timer_get("linalg.factor") - tf0 - tfn;
+    if (rc) { free(x0); free(xl); scene_free(&s); return line_error(out, rc); }
+    const tp_solve_stats *st[2] = { &sn, &sl };
+    const double wall[2] = { tn, tl }, tfac[2] = { tfn, tfl };
+    const char *name[2] = { "newton", "lbfgs" };
+    for (int k = 0; k < 2; k++) {
+        cJSON *r = cJSON_AddObjectToObject(out, name[k]);
+        jnum(r, "wall_s", wall[k]);
+        jnum(r, "factor_s", tfac[k]);
+        cJSON_AddNumberToObject(r, "iterations", st[k]->iter);
+        if (k) cJSON_AddNumberToObject(r, "lbfgs_iterations", itl);
+        cJSON_AddNumberToObject(r, "factorizations", st[k]->nfactor);
+        cJSON_AddNumberToObject(r, "shifted", st[k]->nshift);
+        cJSON_AddNumberToObject(r, "doublings", st[k]->nexpand);
+        cJSON_AddNumberToObject(r, "gradients", (double)st[k]->ngrad);
+        cJSON_AddStringToObject(r, "reason", tp_reason_name(st[k]->reason));
+        jnum(r, "frms", st[k]->frms);
+        jnum(r, "energy", st[k]->energy);
+    }
+    jnum(out, "start_dist_rms", rms_dist(x0, s.x, nv));
+    jnum(out, "dist_rms", rms_dist(xl, s.x, nv));
+    jnum(out, "energy_lbfgs_minus_newton", sl.energy - sn.energy);
+    jnum(out, "wall_ratio_newton_over_lbfgs", tn / tl);
+    jnum(out, "factor_ratio_newton_over_lbfgs", (double)sn.nfactor / sl.nfactor);
+    fprintf(stderr, "relax N=%ld theta %.1f: newton %.2f s (%d it, %d factorizations, %s), lbfgs %.2f s (%d + %d it, "
+                    "%d factorizations, %s), ratio %.2f, energy difference %.3g, distance %.3g\n",
+            o->N, o->theta_deg, tn, sn.iter, sn.nfactor, tp_reason_name(sn.reason), tl, itl, sl.iter - itl,
+            sl.nfactor, tp_reason_name(sl.reason), tn / tl, sl.energy - sn.energy, rms_dist(xl, s.x, nv));
+    free(x0); free(xl);
+    scene_free(&s);
+    line_print(out);
+    return 0;
+}
+
 static void usage(void)
 {
     fprintf(stderr,
@@ -1377,6 +1471,7 @@ static void usage(void)
             "       bench eigs N [--reps 3] [--theta 1] [--sigma-ks -1e-7]\n"
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
+            "       bench relax N [--theta 1]\n"
             "       common: [--p 0.025] [--steps 2] [--L0 12] [-v]\n");
 }
 
@@ -1426,6 +1521,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "iteration")) return cmd_iteration(&o);
     if (!strcmp(cmd, "eigs")) return cmd_eigs(&o);
     if (!strcmp(cmd, "threads")) return cmd_threads(&o);
+    if (!strcmp(cmd, "relax")) return cmd_relax(&o);
     if (!strcmp(cmd, "scaling-one")) return cmd_scaling_one(&o);
     if (!strcmp(cmd, "scaling")) {
         char self[4096];

@@ -13,20 +13,27 @@
  *    10% of kappa_bar_w = 1.320: for a shell this thick the theory's
  *    curvature is ambiguous to O(kappa_hat_w) = 1.32 alpha = 6.6% (medial
  *    against innermost line, K = kappa / (1 + kappa R)), plus the ends;
- *  - no stable state lies near the branch there: the switch's relaxation
- *    runs away with a torque drop of more than 5%, classified "collapse",
- *    and the run stops there with that reason.
- * The relaxation budget is cut (analysis.relax_maxiter, solver.maxiter): a
- * collapse never converges to a nearby state, so any budget only sets how
- * long the runaway is followed. Skipped under the sanitizer build (TP_ASAN).
+ *  - the branch is not followed past it: the switch's relaxation
+ *    (CG, L-BFGS on the factored Hessian, Newton: analysis.relax_descent =
+ *    lbfgs) reaches the collapsed tube, a stable state at the same lid
+ *    angle with the torque halved (measured: 0.164 -> 0.082 M_hat); any
+ *    drop of more than 5% is classified "collapse", and the run goes on
+ *    along the collapsed branch, stable, its torque below 95% of the
+ *    event's.
+ * test_collapse_runaway repeats the scene with shifted Newton alone
+ * (relax_descent = newton) on the cut budget (solver.maxiter 5: 50
+ * iterations): it does not reach the collapsed state, the relaxation runs
+ * away downhill (torque drop above 5%, "collapse"), and the run stops
+ * there with that reason: the runaway path of the switch (bend.c). Before
+ * L-BFGS every relaxation of this scene ran away, whatever its budget. Both
+ * are skipped under the sanitizer build (TP_ASAN).
  */
 #include <math.h>
 
 #include "testrun.h"
 
-static void test_collapse_p0(void **s)
+static void collapse_case(tp_case *cp, int descent, const char *dir)
 {
-    if (getenv("TP_ASAN")) skip(); /* minutes under the sanitizers; the solver paths it takes are covered there */
     tp_case c;
     tp_case_defaults(&c);
     c.scene = TP_SCENE_BEND;
@@ -40,15 +47,23 @@ static void test_collapse_p0(void **s)
     c.max_steps = 40;
     c.nev = 4;
     c.relax_maxiter = 300;
+    c.relax_descent = descent;
     c.maxiter = 5;
     c.write_states = 0;
-    const char *dir = "build/test-runs/collapse";
     assert_int_equal(tu_run_case(&c, dir, "collapse"), 0);
+    *cp = c;
+}
+
+static void test_collapse_p0(void **s)
+{
+    if (getenv("TP_ASAN")) skip(); /* minutes under the sanitizers; the solver paths it takes are covered there */
+    tp_case c;
+    const char *dir = "build/test-runs/collapse";
+    collapse_case(&c, TP_DESCENT_LBFGS, dir);
     char p[1200];
     snprintf(p, sizeof p, "%s/summary.json", dir);
     cJSON *sum = read_json(p);
     assert_string_equal(cJSON_GetObjectItem(sum, "status")->valuestring, "completed");
-    assert_non_null(strstr(cJSON_GetObjectItem(sum, "stop")->valuestring, "collapsed"));
     const double alpha =
         cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(sum, "results"), "theory"), "alpha")->valuedouble;
     assert_true(fabs(alpha / 0.05 - 1) < 0.01);
@@ -63,8 +78,10 @@ static void test_collapse_p0(void **s)
     const double kw = cJSON_GetObjectItem(e, "K_hat_lids")->valuedouble / alpha;
     assert_true(fabs(kw / 1.320 - 1) < 0.10);
     cJSON *sw = cJSON_GetObjectItem(e, "switch");
-    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "runaway")));
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "found")));
+    assert_null(cJSON_GetObjectItem(sw, "runaway"));
     assert_true(cJSON_GetObjectItem(sw, "torque_drop")->valuedouble > 0.05);
+    const double M_w = cJSON_GetObjectItem(e, "M_hat")->valuedouble;
 
     snprintf(p, sizeof p, "%s/branch.csv", dir);
     table t = read_csv(p);
@@ -75,14 +92,43 @@ static void test_collapse_p0(void **s)
         assert_true(fabs(M / brazier - 1) < 0.05);
     }
     assert_true(nbr >= 5);
+    int ncol = 0;
+    for (int i = 0; i < t.nrow; i++)
+        if (at(&t, i, "theta_deg") > th_w && at(&t, i, "neg") == 0 && at(&t, i, "M_hat") < 0.95 * M_w) ncol++;
+    print_message("collapsed branch: %d stable rows below 95%% of the event's torque %.4f\n", ncol, M_w);
+    assert_true(ncol >= 1);
 
     free_table(&t);
     cJSON_Delete(ev);
     cJSON_Delete(sum);
 }
 
+static void test_collapse_runaway(void **s)
+{
+    if (getenv("TP_ASAN")) skip();
+    tp_case c;
+    const char *dir = "build/test-runs/collapse-runaway";
+    collapse_case(&c, TP_DESCENT_NEWTON, dir);
+    char p[1200];
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    cJSON *sum = read_json(p);
+    assert_string_equal(cJSON_GetObjectItem(sum, "status")->valuestring, "completed");
+    assert_non_null(strstr(cJSON_GetObjectItem(sum, "stop")->valuestring, "collapsed"));
+    snprintf(p, sizeof p, "%s/events.json", dir);
+    cJSON *ev = read_json(p);
+    cJSON *e = cJSON_GetArrayItem(ev, 0);
+    assert_non_null(e);
+    assert_string_equal(cJSON_GetObjectItem(e, "classification")->valuestring, "collapse");
+    cJSON *sw = cJSON_GetObjectItem(e, "switch");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "runaway")));
+    assert_true(cJSON_GetObjectItem(sw, "torque_drop")->valuedouble > 0.05);
+    cJSON_Delete(ev);
+    cJSON_Delete(sum);
+}
+
 int main(void)
 {
-    const struct CMUnitTest t[] = { cmocka_unit_test(test_collapse_p0) };
+    const struct CMUnitTest t[] = { cmocka_unit_test(test_collapse_p0),
+                                    cmocka_unit_test(test_collapse_runaway) };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

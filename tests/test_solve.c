@@ -9,6 +9,8 @@
  *  - shifted Newton's lift probe: unshifted quadratic steps at a stable
  *    state whose sparse part is indefinite; no doubling below round-off;
  *  - expansion reaches plain Newton's minimum;
+ *  - L-BFGS on the factored Hessian reaches it too, at a quarter of the
+ *    factorizations;
  *  - the natural pressure ramp's predictor: no shifted iteration, at most 3
  *    per step, the same end as the arclength ramp. */
 #include <string.h>
@@ -241,6 +243,55 @@ static void test_newton_expand(void **s)
     tp_mesh_free(&m);
 }
 
+/* L-BFGS on the factored Hessian (lbfgs.c) through the same far descent as
+ * test_newton_expand: it must reach plain Newton's minimum (energy to 1e-10
+ * relative: one basin; force below ftol), Newton from its end must
+ * confirm it in at most 3 iterations (the end is inside the minimum's
+ * quadratic basin), and the minimum must be stable (ARPACK's lowest
+ * eigenvalue > 0: L-BFGS itself gives no stability verdict). The method's point is to factor
+ * once per TP_LBFGS_REFRESH iterations instead of once or more per step:
+ * its factorizations must be fewer than a quarter of plain Newton's (about
+ * 100 here) and at most one per TP_LBFGS_REFRESH iterations plus, per
+ * refactorization, the shift ladder's rungs (each at most 10 here: a shift
+ * from 1e-8 of the diagonal to 100 times it). */
+static void test_lbfgs(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
+    const int n = 3 * m->nv;
+    tp_hess *H = tp_hess_create(m, top_vertex(m), 4);
+    double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
+    memcpy(x0, m->x0, sizeof(double) * n);
+    memcpy(x1, m->x0, sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats s0, s1, s2;
+    assert_int_equal(tp_newton(M, H, x0, &o, &s0), TP_OK);
+    o.maxiter = 2000;
+    assert_int_equal(tp_lbfgs(M, H, x1, &o, &s1), TP_OK);
+    const int refresh = s1.iter / TP_LBFGS_REFRESH + 1;
+    fprintf(stderr, "newton: %d iterations, %d factorizations, E %.15g; lbfgs: %d iterations, %d factorizations "
+                    "(%d shifted), %d doublings, %ld gradients, E %.15g\n",
+            s0.iter, s0.nfactor, s0.energy, s1.iter, s1.nfactor, s1.nshift, s1.nexpand, s1.ngrad, s1.energy);
+    assert_int_equal(s0.reason, TP_CONVERGED);
+    assert_int_equal(s1.reason, TP_CONVERGED);
+    assert_true(s1.frms < o.ftol);
+    assert_close(s1.energy, s0.energy, 1e-10 * fabs(s0.energy));
+    assert_true(4 * s1.nfactor < s0.nfactor);
+    assert_true(s1.nfactor <= refresh + 10 * s1.nshift);
+    o.maxiter = 3;
+    assert_int_equal(tp_newton(M, H, x1, &o, &s2), TP_OK);
+    assert_int_equal(s2.reason, TP_CONVERGED);
+    assert_int_equal(tp_model_hessian(M, x1, H), TP_OK);
+    double ev[1];
+    tp_eig_opts eo = { .k = 1, .sigma = -1e-3, .tol = 0, .maxiter = 1000 };
+    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
+    assert_true(ev[0] > 0);
+    free(x0); free(x1);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
 /* The short tube (L = 3 R0, edge 0.3 R0) the pressure-scene tests run, without
  * eigenvalues. */
 static void short_tube(tp_case *c, double alpha, double p_hat, int steps)
@@ -358,6 +409,7 @@ int main(void)
         cmocka_unit_test(test_rms_free),
         cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
+        cmocka_unit_test(test_lbfgs),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_predictor),
         cmocka_unit_test(test_ramp_arclength),

@@ -41,6 +41,8 @@ static const tp_opt_choice solver_names[] = {
 static const tp_opt_choice indef_names[] = {
     {"shift", TP_INDEF_SHIFT}, {"stop", TP_INDEF_STOP}, {NULL, 0}};
 
+static const tp_opt_choice descent_names[] = {
+    {"lbfgs", TP_DESCENT_LBFGS}, {"newton", TP_DESCENT_NEWTON}, {NULL, 0}};
 static const tp_opt_choice pbasis_names[] = {
     {"E", TP_PBASIS_E}, {"E_eff", TP_PBASIS_E_EFF}, {NULL, 0}};
 
@@ -137,6 +139,8 @@ static const tp_option table[] = {
      .help = "switching: follow the known branch as the reference only while it has at most this many negative eigenvalues"},
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
+    {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),
+     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian then Newton, or shifted Newton alone"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
      .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
     {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),

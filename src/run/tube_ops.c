@@ -179,8 +179,12 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     tp_log(1, "  relax: %d CG iterations, rms force %.3e (%s)\n", st.iter, st.frms, tp_reason_name(st.reason));
     if (!rc && st.reason == TP_INTERRUPTED) return interrupted("CG", st.iter);
     if (rc) return rc;
-    /* Then minimise with shifted Newton: unlike the plain Newton polish, it
-     * only accepts steps that lower the energy, so a state that CG left near
+    /* Then minimise: L-BFGS on the factored Hessian (analysis.relax_descent
+     * = lbfgs, solve/lbfgs.c: one factorization per TP_LBFGS_REFRESH steps
+     * through the snap's long descent), then shifted Newton, which confirms
+     * the minimum in a few quadratic steps, or goes on where L-BFGS stopped
+     * short (its reason is logged). Both only accept steps that lower the
+     * energy, unlike the plain Newton polish, so a state that CG left near
      * the unstable branch (the energy landscape is flat just past a
      * bifurcation) moves down along the negative curvature instead of back
      * onto the saddle. */
@@ -195,6 +199,18 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     double *v = tp_malloc(sizeof(double) * n), *xt = tp_malloc(sizeof(double) * n);
     if (!v || !xt) { free(v); free(xt); return TP_ERR_NOMEM; }
     for (int round = 0; round < 5 && !rc; round++) {
+        if (r->cs.relax_descent == TP_DESCENT_LBFGS) {
+            tp_solve_opts ol = o;
+            ol.maxiter = 40 * r->cs.maxiter;
+            t0 = tp_wtime();
+            rc = tp_lbfgs(r->model, r->H, x, &ol, &st);
+            tp_time_add("relax.lbfgs", tp_wtime() - t0);
+            tp_log(1, "  relax: %d L-BFGS iterations (%d factorizations, %d shifted, %d step doublings), "
+                      "rms force %.3e (%s)\n",
+                   st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
+            if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("L-BFGS", st.iter); break; }
+            if (rc) break;
+        }
         t0 = tp_wtime();
         rc = tp_newton(r->model, r->H, x, &o, &st);
         tp_time_add("relax.newton", tp_wtime() - t0);

@@ -114,6 +114,29 @@ static double diag_scale(tp_hess *H, const tp_mesh *m)
     return s / (3.0 * m->nv);
 }
 
+int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double mu_last, double *mu,
+                            tp_solve_stats *st)
+{
+    const double scale = diag_scale(H, m);
+    double s = fmax(fmax(mu_last * 0.1, 1e-8 * scale), 10 * shift0);
+    for (;;) {
+        tp_factor_info fi;
+        int rc = tp_hess_factor(H, s, TP_FACTOR_LLT_KEPT, &fi);
+        if (rc != TP_OK) return rc;
+        st->nfactor++;
+        if (fi.posdef) break;
+        s *= 10;
+        if (s > 1e8 * scale) {
+            tp_error_set(TP_ERR_NUMERIC, "no shift up to %.3g makes the Hessian positive definite", s);
+            return TP_ERR_NUMERIC;
+        }
+    }
+    *mu = s;
+    st->nshift++;
+    if (s > st->shift_max) st->shift_max = s;
+    return TP_OK;
+}
+
 int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st)
 {
     const tp_mesh *m = tp_model_mesh(M);
@@ -155,26 +178,11 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         }
         if (!fi.posdef) {
             if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
-            double scale = diag_scale(H, m);
-            mu = fmax(fmax(mu_last * 0.1, 1e-8 * scale), 10 * o->shift0);
-            for (;;) {
-                if ((rc = tp_hess_factor(H, mu, TP_FACTOR_LLT_KEPT, &fi)) != TP_OK) break;
-                st->nfactor++;
-                if (fi.posdef) break;
-                mu *= 10;
-                if (mu > 1e8 * scale) {
-                    tp_error_set(TP_ERR_NUMERIC, "newton: no shift up to %.3g makes the Hessian positive definite", mu);
-                    rc = TP_ERR_NUMERIC;
-                    break;
-                }
-            }
-            if (rc) break;
-            if (st->nshift == 0 && !o->quiet)
+            if ((rc = tp_shift_until_definite(H, m, o->shift0, mu_last, &mu, st)) != TP_OK) break;
+            if (st->nshift == 1 && !o->quiet)
                 tp_log(1, "  newton: the Hessian is not positive definite at iteration %d (energy %.12g); "
                           "shifted Newton with mu = %.3g\n", it + 1, E, mu);
-            st->nshift++;
             tp_count("newton.shifted", 1);
-            if (mu > st->shift_max) st->shift_max = mu;
         }
         mu_last = mu;
         for (int c = 0; c < 3; c++) g[3 * fv + c] = 0; /* the fixed vertex does not move */

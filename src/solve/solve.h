@@ -60,6 +60,27 @@ double tp_rms_free(const double *g, int nv, int fv, double *ffix);
  * makes the step a descent direction) or stops with TP_NOT_POSDEF. */
 int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
+/* The shifted factorization of Newton's indefinite iterations, for any
+ * solver that needs a definite matrix near H (assembled and just found not
+ * definite at the shift floor): factors H + mu I (TP_FACTOR_LLT_KEPT) with
+ * mu raised tenfold from max(mu_last / 10, 1e-8 x the mean diagonal,
+ * 10 shift0) until it is definite, and returns that mu. Counts the
+ * factorizations and the shift in st (nfactor, nshift, shift_max).
+ * TP_ERR_NUMERIC when no shift up to 1e8 x the mean diagonal does. */
+int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double mu_last, double *mu,
+                            tp_solve_stats *st);
+
+/* L-BFGS with the factored Hessian as its initial inverse (lbfgs.c): the
+ * long descents of a relaxation through a snap at one factorization per
+ * TP_LBFGS_REFRESH iterations instead of one per step. Same options and
+ * stopping criteria as tp_newton (indefinite and expand are ignored: P is
+ * always made definite, and the line search expands where the curvature
+ * condition fails); nshift counts the refactorizations that needed a shift.
+ * No stability verdict: finish with tp_newton where one is needed. */
+#define TP_LBFGS_PAIRS 8
+#define TP_LBFGS_REFRESH 20
+int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
+
 /* Polak-Ribiere+ nonlinear CG (the paper's method) with restarts and a
  * secant line search on the directional derivative. maxiter counts CG
  * iterations. */

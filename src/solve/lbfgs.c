@@ -1,0 +1,235 @@
+/* lbfgs.c - L-BFGS preconditioned by a factored Hessian, for the long
+ * descents of a relaxation through a snap.
+ *
+ * Shifted Newton pays one sparse factorization (and a shift ladder on
+ * negative curvature) for every step. Through a snap the steps are short
+ * and many: at 113k vertices one relaxation took 277 shifted-Newton
+ * iterations, about 9 s each, and had not converged after 43 minutes. Here
+ * the factorization is kept and used as the initial inverse Hessian of
+ * L-BFGS (Nocedal and Wright, Numerical Optimization, 2nd ed., algorithm
+ * 7.4, with H_0 = P^-1 in place of gamma I):
+ *
+ *   P = H(x_r) + mu I, factored at x_r, definite (mu the floor shift, or
+ *       the shifted-Newton ladder's on negative curvature, solve.h),
+ *   d = -H_k g by the two-loop recursion over the last TP_LBFGS_PAIRS
+ *       pairs s = x_{k+1} - x_k, y = g_{k+1} - g_k, with P^-1 in the middle.
+ *
+ * An iteration costs one solve with the factor and one or two gradients; P
+ * is refactored at the current iterate every TP_LBFGS_REFRESH iterations
+ * (the stiff stretching directions, which set the conditioning, hardly
+ * change; the soft ones the pairs learn), and at once when d is not a
+ * descent direction or the line search fails with a stale P. Pairs with
+ * s.y <= 1e-10 |s| |y| (negative curvature along the step, common in a
+ * snap) are skipped, so H_k stays definite.
+ *
+ * Line search: backtracking on Armijo (c1 = 1e-4) from a = 1; as in
+ * Newton (newton.c) a step whose decrease is below the energy's round-off
+ * is accepted when it lowers the RMS force. Where the step at a = 1 passes
+ * Armijo but the slope is still steep there (g(x + d).d < 0.9 g.d, the
+ * curvature condition fails: a flat valley, or the first steps with P
+ * alone), a = 2, 4, ... 64 are tried while the energy keeps falling and no
+ * vertex moves more than a quarter of the mean edge (Newton's expansion).
+ *
+ * Stopping: the criteria of solve.h (force below ftol and the last step
+ * below xtol, or a force below ftol that stopped falling), TP_MAXITER, or
+ * TP_LINESEARCH_FAILED right after a refactorization. It gives no stability
+ * information: a caller that needs a minimum finishes with Newton, whose
+ * first factorization tests H (tube_ops.c).
+ */
+#include "solve/solve.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+typedef struct pairs {
+    int n, count, head; /* ring buffer: the newest pair at head - 1 */
+    double *s, *y, rho[TP_LBFGS_PAIRS], al[TP_LBFGS_PAIRS];
+} pairs;
+
+/* d = -H_k g: the two-loop recursion with P^-1 (the factor in H) in the
+ * middle. */
+static int direction(tp_hess *H, pairs *p, const double *g, double *d)
+{
+    const int n = p->n;
+    for (int i = 0; i < n; i++) d[i] = -g[i];
+    for (int k = 0; k < p->count; k++) {
+        int j = (p->head - 1 - k + 2 * TP_LBFGS_PAIRS) % TP_LBFGS_PAIRS;
+        const double *s = p->s + (size_t)j * n, *y = p->y + (size_t)j * n;
+        p->al[j] = p->rho[j] * dot(s, d, n);
+        for (int i = 0; i < n; i++) d[i] -= p->al[j] * y[i];
+    }
+    int rc = tp_hess_solve(H, d, d);
+    if (rc) return rc;
+    for (int k = p->count - 1; k >= 0; k--) {
+        int j = (p->head - 1 - k + 2 * TP_LBFGS_PAIRS) % TP_LBFGS_PAIRS;
+        const double *s = p->s + (size_t)j * n, *y = p->y + (size_t)j * n;
+        double b = p->rho[j] * dot(y, d, n);
+        for (int i = 0; i < n; i++) d[i] += (p->al[j] - b) * s[i];
+    }
+    return TP_OK;
+}
+
+/* Keeps the pair (x1 - x0, g1 - g0) when its curvature is positive. */
+static void remember(pairs *p, const double *x0, const double *x1, const double *g0, const double *g1)
+{
+    const int n = p->n;
+    double *s = p->s + (size_t)p->head * n, *y = p->y + (size_t)p->head * n;
+    for (int i = 0; i < n; i++) {
+        s[i] = x1[i] - x0[i];
+        y[i] = g1[i] - g0[i];
+    }
+    double sy = dot(s, y, n), ss = dot(s, s, n), yy = dot(y, y, n);
+    if (!(sy > 1e-10 * sqrt(ss * yy))) { tp_count("lbfgs.skipped_pair", 1); return; }
+    p->rho[p->head] = 1 / sy;
+    p->head = (p->head + 1) % TP_LBFGS_PAIRS;
+    if (p->count < TP_LBFGS_PAIRS) p->count++;
+}
+
+/* P at x: the assembled H + shift0 I when definite (lift probe, as
+ * Newton's), else the shift ladder. */
+static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, double *mu,
+                    tp_solve_stats *st)
+{
+    const tp_mesh *m = tp_model_mesh(M);
+    double ta = tp_wtime();
+    int rc = tp_model_hessian(M, x, H);
+    if (rc) return rc;
+    tp_time_add("lbfgs.assemble", tp_wtime() - ta);
+    tp_factor_info fi;
+    if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT_TRY, &fi)) != TP_OK) return rc;
+    st->nfactor++;
+    tp_count("lbfgs.factor", 1);
+    if (fi.posdef) { *mu = 0; return TP_OK; }
+    return tp_shift_until_definite(H, m, o->shift0, *mu, mu, st);
+}
+
+int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st)
+{
+    const tp_mesh *m = tp_model_mesh(M);
+    const int n = 3 * m->nv, fv = tp_hess_fixed_vertex(H);
+    pairs p = { .n = n };
+    p.s = tp_malloc(sizeof(double) * n * TP_LBFGS_PAIRS);
+    p.y = tp_malloc(sizeof(double) * n * TP_LBFGS_PAIRS);
+    double *g = tp_malloc(sizeof(double) * n), *d = tp_malloc(sizeof(double) * n);
+    double *xt = tp_malloc(sizeof(double) * n), *gt = tp_malloc(sizeof(double) * n);
+    double *xe = tp_malloc(sizeof(double) * n), *ge = tp_malloc(sizeof(double) * n);
+    int rc = TP_OK;
+    if (!p.s || !p.y || !g || !d || !xt || !gt || !xe || !ge) { rc = TP_ERR_NOMEM; goto done; }
+    memset(st, 0, sizeof *st);
+    double t0 = tp_wtime(), mu = 0;
+    double E = tp_model_gradient(M, x, g, NULL);
+    st->ngrad++;
+    for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
+    st->reason = TP_MAXITER;
+    int since = -1; /* iterations since P was factored; -1: factor now */
+    for (int it = 0; it < o->maxiter; it++) {
+        double frms = tp_rms_free(g, m->nv, fv, NULL);
+        st->energy = E;
+        st->frms = frms;
+        if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
+        if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
+        if (since < 0 || since >= TP_LBFGS_REFRESH) {
+            if ((rc = refactor(M, H, x, o, &mu, st)) != TP_OK) break;
+            since = 0;
+        }
+        double ts = tp_wtime();
+        if ((rc = direction(H, &p, g, d)) != TP_OK) break;
+        tp_time_add("lbfgs.direction", tp_wtime() - ts);
+        double slope = dot(g, d, n), xrms = tp_rms_per_vertex(d, m->nv);
+        if (!(slope < 0) || !isfinite(xrms)) {
+            if (since > 0) { /* a stale P: refactor and forget */
+                p.count = 0;
+                since = -1;
+                tp_count("lbfgs.restart", 1);
+                continue;
+            }
+            tp_error_set(TP_ERR_NUMERIC, "lbfgs: step is not a descent direction (g.d = %.3g)", slope);
+            rc = TP_ERR_NUMERIC;
+            break;
+        }
+        double tl = tp_wtime(), a = 1.0, Et = E, ft = frms;
+        int ok = 0, armijo = 0;
+        const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
+        for (int ls = 0; ls < 40; ls++) {
+            for (int i = 0; i < n; i++) xt[i] = x[i] + a * d[i];
+            Et = tp_model_gradient(M, xt, gt, NULL);
+            st->ngrad++;
+            for (int c = 0; c < 3; c++) gt[3 * fv + c] = 0;
+            ft = tp_rms_free(gt, m->nv, fv, NULL);
+            if (isfinite(Et) && isfinite(ft)) {
+                if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
+                if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
+            }
+            a *= 0.5;
+            st->nls++;
+        }
+        if (ok && armijo && a == 1.0 && E - Et > roundoff && dot(gt, d, n) < 0.9 * slope) {
+            double dmax = 0;
+            for (int v = 0; v < m->nv; v++) {
+                const double *dv = d + 3 * v;
+                dmax = fmax(dmax, dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
+            }
+            dmax = sqrt(dmax);
+            for (double ae = 2.0; ae <= 64.0 && ae * dmax <= 0.25 * m->edge_mean; ae *= 2) {
+                for (int i = 0; i < n; i++) xe[i] = x[i] + ae * d[i];
+                double Ee = tp_model_gradient(M, xe, ge, NULL);
+                st->ngrad++;
+                for (int c = 0; c < 3; c++) ge[3 * fv + c] = 0;
+                double fe = tp_rms_free(ge, m->nv, fv, NULL);
+                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
+                double *sw = xt; xt = xe; xe = sw;
+                sw = gt; gt = ge; ge = sw;
+                a = ae; Et = Ee; ft = fe;
+                st->nexpand++;
+                tp_count("lbfgs.expanded", 1);
+            }
+        }
+        tp_time_add("lbfgs.linesearch", tp_wtime() - tl);
+        if (!ok) {
+            if (since > 0) {
+                p.count = 0;
+                since = -1;
+                tp_count("lbfgs.restart", 1);
+                continue;
+            }
+            st->reason = TP_LINESEARCH_FAILED;
+            break;
+        }
+        remember(&p, x, xt, g, gt);
+        memcpy(x, xt, sizeof(double) * n);
+        memcpy(g, gt, sizeof(double) * n);
+        E = Et;
+        since++;
+        st->iter = it + 1;
+        st->xrms = a * xrms;
+        st->energy = E;
+        st->frms = ft;
+        if (mu > st->shift_max) st->shift_max = mu;
+        tp_count("lbfgs.iter", 1);
+        if (ft < o->ftol && (a * xrms < o->xtol || ft > 0.5 * frms)) {
+            st->reason = TP_CONVERGED;
+            break;
+        }
+        tp_log(2, "  lbfgs %4d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g  pairs %d\n", it + 1, E, ft,
+               a * xrms, a, mu, p.count);
+    }
+    /* The fixed vertex's reaction at the final iterate (solve.h). */
+    if (!rc) {
+        double Ef = tp_model_gradient(M, x, gt, NULL);
+        st->ngrad++;
+        st->frms = tp_rms_free(gt, m->nv, fv, &st->ffix);
+        st->energy = Ef;
+    }
+    tp_time_add("lbfgs", tp_wtime() - t0);
+done:
+    free(p.s); free(p.y); free(g); free(d); free(xt); free(gt); free(xe); free(ge);
+    return rc;
+}
