@@ -93,20 +93,22 @@ static void remember(pairs *p, const double *x0, const double *x1, const double 
     if (p->count < TP_LBFGS_PAIRS) p->count++;
 }
 
-/* P at x: the assembled H + shift0 I when definite (lift probe, as
- * Newton's), else the shift ladder. */
-static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, double *mu,
-                    tp_solve_stats *st)
+/* P at x: H + shift0 I where it is definite, else the shift ladder from a
+ * tenth of the last shift. Definiteness is asked as Newton asks it, with
+ * the lift probe's back-off (tp_factor_probed): on a snap's indefinite
+ * stretch a probe at every refresh failed nearly every time, at
+ * TP_LIFT_TRIES LL^Ts each. */
+static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, tp_lift_probe *pb,
+                    double *mu, tp_solve_stats *st)
 {
     const tp_mesh *m = tp_model_mesh(M);
     double ta = tp_wtime();
     int rc = tp_model_hessian(M, x, H);
     if (rc) return rc;
     tp_time_add("lbfgs.assemble", tp_wtime() - ta);
-    tp_factor_info fi;
-    if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT_TRY, &fi)) != TP_OK) return rc;
-    st->nfactor++;
     tp_count("lbfgs.factor", 1);
+    tp_factor_info fi;
+    if ((rc = tp_factor_probed(H, o->shift0, pb, &fi, st)) != TP_OK) return rc;
     if (fi.posdef) { *mu = 0; return TP_OK; }
     return tp_shift_until_definite(H, m, o->shift0, *mu, mu, st);
 }
@@ -125,6 +127,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     if (!p.s || !p.y || !g || !d || !xt || !gt || !xe || !ge) { rc = TP_ERR_NOMEM; goto done; }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime(), mu = 0;
+    tp_lift_probe pb = { 0, 1 };
     double E = tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
     for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
@@ -137,7 +140,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
         if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
         if (since < 0 || since >= TP_LBFGS_REFRESH) {
-            if ((rc = refactor(M, H, x, o, &mu, st)) != TP_OK) break;
+            if ((rc = refactor(M, H, x, o, &pb, &mu, st)) != TP_OK) break;
             since = 0;
         }
         double ts = tp_wtime();

@@ -114,6 +114,21 @@ static double diag_scale(tp_hess *H, const tp_mesh *m)
     return s / (3.0 * m->nv);
 }
 
+int tp_factor_probed(tp_hess *H, double shift0, tp_lift_probe *pb, tp_factor_info *fi, tp_solve_stats *st)
+{
+    const int ask = pb->wait == 0;
+    int rc = tp_hess_factor(H, shift0, ask ? TP_FACTOR_LLT_TRY : TP_FACTOR_LLT_KEPT, fi);
+    if (rc != TP_OK) return rc;
+    st->nfactor++;
+    if (ask) {
+        pb->gap = fi->posdef ? 1 : (pb->gap < 16 ? 2 * pb->gap : 16);
+        pb->wait = fi->posdef ? 0 : pb->gap;
+    } else {
+        pb->wait--;
+    }
+    return TP_OK;
+}
+
 int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double mu_last, double *mu,
                             tp_solve_stats *st)
 {
@@ -151,7 +166,8 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime();
-    int rc = TP_OK, wait = 0, gap = 1; /* the lift probe's back-off (header) */
+    int rc = TP_OK;
+    tp_lift_probe pb = { 0, 1 };
     double mu_last = 0;
     double E = tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
@@ -167,15 +183,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_time_add("newton.assemble", tp_wtime() - ta);
         tp_factor_info fi;
         double mu = 0;
-        const int probe = wait == 0;
-        if ((rc = tp_hess_factor(H, o->shift0, probe ? TP_FACTOR_LLT_TRY : TP_FACTOR_LLT_KEPT, &fi)) != TP_OK) break;
-        st->nfactor++;
-        if (probe) {
-            gap = fi.posdef ? 1 : (gap < 16 ? 2 * gap : 16);
-            wait = fi.posdef ? 0 : gap;
-        } else {
-            wait--;
-        }
+        if ((rc = tp_factor_probed(H, o->shift0, &pb, &fi, st)) != TP_OK) break;
         if (!fi.posdef) {
             if (o->indefinite == TP_INDEF_STOP) { st->reason = TP_NOT_POSDEF; break; }
             if ((rc = tp_shift_until_definite(H, m, o->shift0, mu_last, &mu, st)) != TP_OK) break;

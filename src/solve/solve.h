@@ -60,6 +60,16 @@ double tp_rms_free(const double *g, int nv, int fv, double *ffix);
  * makes the step a descent direction) or stops with TP_NOT_POSDEF. */
 int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
+/* The lift probe's back-off (newton.c header): H + shift0 I factored with a
+ * lift probe (TP_FACTOR_LLT_TRY) when one is due, else with the kept lifts
+ * (TP_FACTOR_LLT_KEPT); after a failed probe the next ones wait 1, 2, 4
+ * ... 16 calls. fi->posdef answers for H. Start from { 0, 1 }. Counts the
+ * factorization in st. */
+typedef struct tp_lift_probe {
+    int wait, gap;
+} tp_lift_probe;
+int tp_factor_probed(tp_hess *H, double shift0, tp_lift_probe *pb, tp_factor_info *fi, tp_solve_stats *st);
+
 /* The shifted factorization of Newton's indefinite iterations, for any
  * solver that needs a definite matrix near H (assembled and just found not
  * definite at the shift floor): factors H + mu I (TP_FACTOR_LLT_KEPT) with
