@@ -140,7 +140,7 @@ static const tp_option table[] = {
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),
-     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian then Newton, or shifted Newton alone"},
+     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then Newton where its end is not a stable minimum), or shifted Newton alone"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
      .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
     {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),

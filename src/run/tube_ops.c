@@ -181,13 +181,13 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     if (rc) return rc;
     /* Then minimise: L-BFGS on the factored Hessian (analysis.relax_descent
      * = lbfgs, solve/lbfgs.c: one factorization per TP_LBFGS_REFRESH steps
-     * through the snap's long descent), then shifted Newton, which confirms
-     * the minimum in a few quadratic steps, or goes on where L-BFGS stopped
-     * short (its reason is logged). Both only accept steps that lower the
-     * energy, unlike the plain Newton polish, so a state that CG left near
-     * the unstable branch (the energy landscape is flat just past a
-     * bifurcation) moves down along the negative curvature instead of back
-     * onto the saddle. */
+     * through the snap's long descent), then, unless L-BFGS converged to a
+     * stable state, shifted Newton, which descends off a saddle or goes on
+     * where L-BFGS stopped short (its reason is logged). Both only accept
+     * steps that lower the energy, unlike the plain Newton polish, so a
+     * state that CG left near the unstable branch (the energy landscape is
+     * flat just past a bifurcation) moves down along the negative curvature
+     * instead of back onto the saddle. */
     o.ftol = r->cs.ftol;
     o.xtol = r->cs.xtol;
     o.maxiter = 10 * r->cs.maxiter;
@@ -211,6 +211,22 @@ int tp_tube_relax(void *ctx, double *x, double lam)
             if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("L-BFGS", st.iter); break; }
             if (rc) break;
         }
+        /* A converged L-BFGS end that is already stable is the minimum:
+         * Newton would only polish it (the switch's own Newton polish
+         * follows), and where the end sits in a valley softer than the
+         * floor shift it crawled along it (bend_p026's first switch: 189
+         * iterations, about 200 s, for an energy 9e-11 lower). An unstable
+         * end goes on to shifted Newton, which descends off it. */
+        tp_cont_ops ops = tp_tube_ops(t);
+        tp_factor_info fi;
+        if (r->cs.relax_descent == TP_DESCENT_LBFGS && st.reason == TP_CONVERGED) {
+            if ((rc = ops.factor(t, x, lam, 1, &fi)) != TP_OK) break;
+            if (fi.neg == 0) {
+                tp_count("relax.lbfgs_stable", 1);
+                tp_log(1, "  relax: the L-BFGS end is stable (no Newton finish)\n");
+                break;
+            }
+        }
         t0 = tp_wtime();
         rc = tp_newton(r->model, r->H, x, &o, &st);
         tp_time_add("relax.newton", tp_wtime() - t0);
@@ -219,8 +235,6 @@ int tp_tube_relax(void *ctx, double *x, double lam)
                st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
         if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
         if (rc || st.reason != TP_CONVERGED || round == 4) break;
-        tp_factor_info fi;
-        tp_cont_ops ops = tp_tube_ops(t);
         if ((rc = ops.factor(t, x, lam, 1, &fi)) != TP_OK) break;
         if (fi.neg == 0) break;
         double ev;
