@@ -287,6 +287,8 @@ static int run_body(tp_run *r_)
     const tp_case *c = &r.cs;
     int rc = TP_OK;
     tp_install_signal_handlers();
+    tp_counters_reset(); /* the report is this run's: a library caller may run several */
+    tp_phases_reset();
     r.summary = cJSON_CreateObject();
     cJSON_AddStringToObject(r.summary, "program", "tubepath");
     cJSON_AddStringToObject(r.summary, "case", c->name);
