@@ -47,7 +47,7 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
     for (int it = 0; !rc && it < maxit; it++) {
         if (r < ftol && (step < xtol || r > 0.5 * rprev)) break; /* the round-off floor: see arclength.c */
         rprev = r;
-        tp_factor_info fi;
+        tp_factor_info fi = { .neg = 0 };
         if (chord && have) {
             /* A chord step on the last factorization: taken whole when it
              * halves the residual, otherwise H is refactored here. */
@@ -93,6 +93,8 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
             break;
         }
         step = a * rmsn(d, n, ops->nnode);
+        tp_log(2, "  cont newton %3d  residual %.3e -> %.3e  step %.3e  a %.3g  neg %d\n", it + 1, r, rt, step, a,
+               fi.neg);
         memcpy(x, xt, sizeof(double) * n);
         r = rt;
         *iters = it + 1;
