@@ -22,13 +22,13 @@
  * s.y <= 1e-10 |s| |y| (negative curvature along the step, common in a
  * snap) are skipped, so H_k stays definite.
  *
- * Line search: backtracking on Armijo (c1 = 1e-4) from a = 1; as in
- * Newton (newton.c) a step whose decrease is below the energy's round-off
- * is accepted when it lowers the RMS force. Where the step at a = 1 passes
- * Armijo but the slope is still steep there (g(x + d).d < 0.9 g.d, the
- * curvature condition fails: a flat valley, or the first steps with P
- * alone), a = 2, 4, ... 64 are tried while the energy keeps falling and no
- * vertex moves more than a quarter of the mean edge (Newton's expansion).
+ * Line search: Newton's (tp_line_search, solve.h): backtracking on
+ * Armijo (c1 = 1e-4) from a = 1, a step whose decrease is below the
+ * energy's round-off accepted when it lowers the RMS force. Where the step
+ * at a = 1 passes Armijo but the slope is still steep there (g(x + d).d <
+ * 0.9 g.d, the curvature condition fails: a flat valley, or the first steps
+ * with P alone), a = 2, 4, ... 64 are tried while the energy keeps falling
+ * and no vertex moves more than a quarter of the mean edge (TP_EXPAND_STEEP).
  *
  * Stopping: the criteria of solve.h (force below ftol and the last step
  * below xtol, or a force below ftol that stopped falling), TP_MAXITER, or
@@ -158,43 +158,10 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
             rc = TP_ERR_NUMERIC;
             break;
         }
-        double tl = tp_wtime(), a = 1.0, Et = E, ft = frms;
-        int ok = 0, armijo = 0;
-        const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
-        for (int ls = 0; ls < 40; ls++) {
-            for (int i = 0; i < n; i++) xt[i] = x[i] + a * d[i];
-            Et = tp_model_gradient(M, xt, gt, NULL);
-            st->ngrad++;
-            for (int c = 0; c < 3; c++) gt[3 * fv + c] = 0;
-            ft = tp_rms_free(gt, m->nv, fv, NULL);
-            if (isfinite(Et) && isfinite(ft)) {
-                if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
-                if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
-            }
-            a *= 0.5;
-            st->nls++;
-        }
-        if (ok && armijo && a == 1.0 && E - Et > roundoff && dot(gt, d, n) < 0.9 * slope) {
-            double dmax = 0;
-            for (int v = 0; v < m->nv; v++) {
-                const double *dv = d + 3 * v;
-                dmax = fmax(dmax, dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2]);
-            }
-            dmax = sqrt(dmax);
-            for (double ae = 2.0; ae <= 64.0 && ae * dmax <= 0.25 * m->edge_mean; ae *= 2) {
-                for (int i = 0; i < n; i++) xe[i] = x[i] + ae * d[i];
-                double Ee = tp_model_gradient(M, xe, ge, NULL);
-                st->ngrad++;
-                for (int c = 0; c < 3; c++) ge[3 * fv + c] = 0;
-                double fe = tp_rms_free(ge, m->nv, fv, NULL);
-                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
-                double *sw = xt; xt = xe; xe = sw;
-                sw = gt; gt = ge; ge = sw;
-                a = ae; Et = Ee; ft = fe;
-                st->nexpand++;
-                tp_count("lbfgs.expanded", 1);
-            }
-        }
+        double tl = tp_wtime(), a, Et, ft;
+        const int ok = tp_line_search(M, fv, x, d, E, frms, slope, TP_EXPAND_STEEP, "lbfgs.expanded", &xt, &gt, &xe,
+                                      &ge, &a, &Et, &ft, st);
+        for (int c = 0; c < 3; c++) gt[3 * fv + c] = 0; /* the fixed vertex does not move */
         tp_time_add("lbfgs.linesearch", tp_wtime() - tl);
         if (!ok) {
             if (since > 0) {

@@ -114,6 +114,59 @@ static double diag_scale(tp_hess *H, const tp_mesh *m)
     return s / (3.0 * m->nv);
 }
 
+int tp_line_search(tp_model *M, int fv, const double *x, const double *d, double E, double frms, double slope,
+                   tp_expand expand, const char *expand_counter, double **xt, double **gt, double **xe, double **ge,
+                   double *a_out, double *Et_out, double *ft_out, tp_solve_stats *st)
+{
+    const tp_mesh *m = tp_model_mesh(M);
+    const int n = 3 * m->nv;
+    double a = 1.0, Et = E, ft = frms;
+    int ok = 0, armijo = 0;
+    const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
+    for (int ls = 0; ls < 40; ls++) {
+        for (int i = 0; i < n; i++) (*xt)[i] = x[i] + a * d[i];
+        Et = tp_model_gradient(M, *xt, *gt, NULL);
+        st->ngrad++;
+        ft = tp_rms_free(*gt, m->nv, fv, NULL);
+        if (isfinite(Et) && isfinite(ft)) {
+            if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
+            if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
+        }
+        a *= 0.5;
+        st->nls++;
+    }
+    if (ok && armijo && a == 1.0 && E - Et > roundoff &&
+        (expand == TP_EXPAND_YES || (expand == TP_EXPAND_STEEP && dot(*gt, d, n) < 0.9 * slope))) {
+        /* Local moves only: no vertex moves more than a quarter edge in a
+         * doubled step, so the triangulation stays valid (without the
+         * cap, from the straight tube with the hands at 40 degrees,
+         * doublings went into crumpled states Newton never left). */
+        double dmax = 0;
+        for (int v = 0; v < m->nv; v++) {
+            const double *dv = d + 3 * v;
+            double q = dv[0] * dv[0] + dv[1] * dv[1] + dv[2] * dv[2];
+            if (q > dmax) dmax = q;
+        }
+        dmax = sqrt(dmax);
+        for (double ae = 2.0; ae <= 64.0 && ae * dmax <= 0.25 * m->edge_mean; ae *= 2) {
+            for (int i = 0; i < n; i++) (*xe)[i] = x[i] + ae * d[i];
+            double Ee = tp_model_gradient(M, *xe, *ge, NULL);
+            st->ngrad++;
+            double fe = tp_rms_free(*ge, m->nv, fv, NULL);
+            if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
+            double *sw = *xt; *xt = *xe; *xe = sw;
+            sw = *gt; *gt = *ge; *ge = sw;
+            a = ae; Et = Ee; ft = fe;
+            st->nexpand++;
+            tp_count(expand_counter, 1);
+        }
+    }
+    *a_out = a;
+    *Et_out = Et;
+    *ft_out = ft;
+    return ok;
+}
+
 int tp_factor_probed(tp_hess *H, double shift0, tp_lift_probe *pb, tp_factor_info *fi, tp_solve_stats *st)
 {
     const int ask = pb->wait == 0;
@@ -205,47 +258,9 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             rc = TP_ERR_NUMERIC;
             break;
         }
-        /* Line search. */
-        double tl = tp_wtime(), a = 1.0, Et = E, ft = frms;
-        int ok = 0, armijo = 0;
-        const double roundoff = 1e3 * 2.2e-16 * (fabs(E) + 1e-300);
-        for (int ls = 0; ls < 40; ls++) {
-            for (int i = 0; i < n; i++) xt[i] = x[i] + a * dx[i];
-            Et = tp_model_gradient(M, xt, gt, NULL);
-            st->ngrad++;
-            ft = tp_rms_free(gt, m->nv, fv, NULL);
-            if (isfinite(Et) && isfinite(ft)) {
-                if (Et <= E + 1e-4 * a * slope) { ok = armijo = 1; break; }
-                if (-a * slope < roundoff && ft < frms) { ok = 1; break; }
-            }
-            a *= 0.5;
-            st->nls++;
-        }
-        if (ok && armijo && o->expand && a == 1.0 && E - Et > roundoff) {
-            /* Local moves only: no vertex moves more than a quarter edge in a
-             * doubled step, so the triangulation stays valid (without the
-             * cap, from the straight tube with the hands at 40 degrees,
-             * doublings went into crumpled states Newton never left). */
-            double dmax = 0;
-            for (int v = 0; v < m->nv; v++) {
-                const double *d = dx + 3 * v;
-                double q = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                if (q > dmax) dmax = q;
-            }
-            dmax = sqrt(dmax);
-            for (double ae = 2.0; ae <= 64.0 && ae * dmax <= 0.25 * m->edge_mean; ae *= 2) {
-                for (int i = 0; i < n; i++) xe[i] = x[i] + ae * dx[i];
-                double Ee = tp_model_gradient(M, xe, ge, NULL);
-                st->ngrad++;
-                double fe = tp_rms_free(ge, m->nv, fv, NULL);
-                if (!(isfinite(Ee) && isfinite(fe) && Ee < Et - roundoff && Ee <= E + 1e-4 * ae * slope)) break;
-                double *sw = xt; xt = xe; xe = sw;
-                sw = gt; gt = ge; ge = sw;
-                a = ae; Et = Ee; ft = fe;
-                st->nexpand++;
-                tp_count("newton.expanded", 1);
-            }
-        }
+        double tl = tp_wtime(), a, Et, ft;
+        const int ok = tp_line_search(M, fv, x, dx, E, frms, slope, o->expand ? TP_EXPAND_YES : TP_EXPAND_NO,
+                                      "newton.expanded", &xt, &gt, &xe, &ge, &a, &Et, &ft, st);
         tp_time_add("newton.linesearch", tp_wtime() - tl);
         if (!ok) { st->reason = TP_LINESEARCH_FAILED; break; }
         memcpy(x, xt, sizeof(double) * n);

@@ -60,6 +60,27 @@ double tp_rms_free(const double *g, int nv, int fv, double *ffix);
  * makes the step a descent direction) or stops with TP_NOT_POSDEF. */
 int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
+/* The energy line search of Newton and L-BFGS along d from x (energy E,
+ * free RMS force frms, slope = g.d < 0; newton.c header): backtracking on
+ * Armijo (c1 = 1e-4) from a = 1, a step whose decrease is below the
+ * energy's round-off accepted when it lowers the force; then, where the
+ * full step passed Armijo with a decrease above the round-off and expand
+ * asks for it, doublings a = 2, 4, ... 64 while the energy keeps falling
+ * and no vertex moves more than a quarter of the mean edge. The accepted
+ * point and its gradient are left in *xt, *gt (the buffers are swapped with
+ * *xe, *ge, which only expansion uses). Returns 1 when a step was
+ * accepted (*a, *Et, *ft its factor, energy and free RMS force), else 0.
+ * Counts gradients, halvings and doublings in st, doublings also under
+ * expand_counter. */
+typedef enum tp_expand {
+    TP_EXPAND_NO,
+    TP_EXPAND_YES,   /* whenever the full step passed (Newton's opts.expand) */
+    TP_EXPAND_STEEP, /* only where g(x + d).d < 0.9 g.d, the curvature condition failing (L-BFGS) */
+} tp_expand;
+int tp_line_search(tp_model *M, int fv, const double *x, const double *d, double E, double frms, double slope,
+                   tp_expand expand, const char *expand_counter, double **xt, double **gt, double **xe, double **ge,
+                   double *a, double *Et, double *ft, tp_solve_stats *st);
+
 /* The lift probe's back-off (newton.c header): H + shift0 I factored with a
  * lift probe (TP_FACTOR_LLT_TRY) when one is due, else with the kept lifts
  * (TP_FACTOR_LLT_KEPT); after a failed probe the next ones wait 1, 2, 4
