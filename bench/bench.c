@@ -1376,13 +1376,14 @@ static int cmd_threads(const opts *o)
     return 0;
 }
 
-/* ---- main ----------------------------------------------------------------- */
-
 /* ---- relax: a far descent, shifted Newton against L-BFGS ------------------- */
 
 /* One descent of the relaxation (tube_ops.c's after CG) from x: shifted
  * Newton with step doublings alone (relax_descent = newton), or L-BFGS on
- * the factored Hessian and Newton's confirmation (lbfgs). */
+ * the factored Hessian and Newton's confirmation (lbfgs; the program skips
+ * the confirmation where the L-BFGS end is already stable, here it always
+ * runs, one iteration or two, so the two ends are compared at Newton's
+ * tolerance). */
 static int relax_once(scene *s, int lbfgs, double *x, tp_solve_stats *tot, int *lbfgs_iter, double *wall)
 {
     tp_solve_opts so = { .ftol = 1e-9, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1,
@@ -1462,6 +1463,8 @@ static int cmd_relax(const opts *o)
     line_print(out);
     return 0;
 }
+
+/* ---- main ----------------------------------------------------------------- */
 
 static void usage(void)
 {
