@@ -26,6 +26,7 @@
 #include <unistd.h>
 
 #include "testrun.h"
+#include "run/checkpoint.h"
 
 static void the_case(tp_case *c, const char *dir, int threads)
 {
@@ -421,6 +422,44 @@ static void test_threads(void **s)
     same_rows("build/test-runs/threads-1", "build/test-runs/threads-2");
 }
 
+/* The checkpoint's scalars come back as the same doubles. Each value
+ * below needs 17 significant digits, and its 15-digit rounding reads back
+ * within DBL_EPSILON relative, which cJSON's own printer takes for equal
+ * (the lam is the one a resumed run came back with 5e-17 away, and whose
+ * next corrector then took other iterations: test_sigterm_in_switch). */
+static void test_ckpt_exact(void **s)
+{
+    assert_int_equal(system("rm -rf build/test-runs/ckpt-exact && mkdir -p build/test-runs/ckpt-exact"), 0);
+    tp_mesh m = { .nv = 1 };
+    tp_run r = { .mesh = &m, .H = NULL, .summary = cJSON_CreateObject(), .ckpt_slot = -1 };
+    snprintf(r.dir, sizeof r.dir, "build/test-runs/ckpt-exact");
+    tp_ckpt ck = { .step = 11, .nrows = 12, .lam = 0.34957874181795096, .tl = 0.56607707475760038,
+                   .w = 0.011979653575518293, .ds = 0.024189029329973327, .last_lambda = 0.30512345678901237,
+                   .R_p = 1.0224021234567891, .L_p = 3.0123456789012349, .p = 0.10000000000000002, .terms = 0 };
+    snprintf(ck.label, sizeof ck.label, "fundamental");
+    const double *v[] = { &ck.lam, &ck.tl, &ck.w, &ck.ds, &ck.last_lambda, &ck.R_p, &ck.L_p, &ck.p };
+    int inexact = 0; /* how many a 15-digit print would have changed */
+    for (size_t k = 0; k < sizeof v / sizeof v[0]; k++) {
+        char b[32];
+        snprintf(b, sizeof b, "%.15g", *v[k]);
+        inexact += strtod(b, NULL) != *v[k];
+    }
+    assert_true(inexact >= 6);
+    double x[3] = { 0.1, 0.2, 0.3 }, tx[3] = { 1, 0, 0 }, warm[3] = { 0, 1, 0 };
+    assert_int_equal(tp_ckpt_write(&r, &ck, x, tx, warm), TP_OK);
+    tp_ckpt back;
+    double xb[9];
+    void *sum = NULL;
+    assert_int_equal(tp_ckpt_read(r.dir, 1, &back, xb, xb + 3, xb + 6, &sum), TP_OK);
+    const double *w[] = { &back.lam, &back.tl, &back.w, &back.ds, &back.last_lambda, &back.R_p, &back.L_p, &back.p };
+    for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
+        if (memcmp(v[k], w[k], sizeof(double)))
+            fail_msg("scalar %zu: wrote %.17g, read %.17g", k, *v[k], *w[k]);
+    assert_int_equal(back.step, 11);
+    cJSON_Delete(sum);
+    cJSON_Delete(r.summary);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -430,6 +469,7 @@ int main(void)
         cmocka_unit_test(test_resume_past_onset),
         cmocka_unit_test(test_sigterm_in_switch),
         cmocka_unit_test(test_sigterm_in_location),
+        cmocka_unit_test(test_ckpt_exact),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

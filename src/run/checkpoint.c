@@ -11,7 +11,9 @@
 
 #include <cjson/cJSON.h>
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -64,6 +66,23 @@ static int current_slot(tp_run *r)
     return slot;
 }
 
+/* A double as 17 significant digits, which strtod (cJSON's reader) reads
+ * back as the same double. cJSON_AddNumberToObject does not promise that:
+ * cJSON 1.7.15 prints 15 digits whenever they read back within DBL_EPSILON
+ * relative, not necessarily to the same double. A checkpoint's lam of
+ * 0.34957874181795096 came back as 0.349578741817951, 5e-17 away, and the
+ * resumed run's next corrector, next to a singular H, took three
+ * iterations more than the uninterrupted run's (test_resume). A value that
+ * is not finite becomes null, which the reader refuses. */
+static cJSON *exact_number(double v)
+{
+    if (!isfinite(v)) return cJSON_CreateNull();
+    char b[32];
+    snprintf(b, sizeof b, "%.17g", v);
+    return cJSON_CreateRaw(b);
+}
+static void add_exact(cJSON *j, const char *key, double v) { cJSON_AddItemToObject(j, key, exact_number(v)); }
+
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm)
 {
     const size_t n = 3 * (size_t)r->mesh->nv;
@@ -94,23 +113,26 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     cJSON_AddNumberToObject(j, "nfirst", ck->nfirst);
     cJSON_AddNumberToObject(j, "nrows", (double)ck->nrows);
     cJSON_AddStringToObject(j, "label", ck->label);
-    cJSON_AddNumberToObject(j, "lam", ck->lam);
-    cJSON_AddNumberToObject(j, "tl", ck->tl);
-    cJSON_AddNumberToObject(j, "w", ck->w);
-    cJSON_AddNumberToObject(j, "ds", ck->ds);
-    cJSON_AddNumberToObject(j, "last_lambda", ck->last_lambda);
-    cJSON_AddNumberToObject(j, "R_p", ck->R_p);
-    cJSON_AddNumberToObject(j, "L_p", ck->L_p);
-    cJSON_AddNumberToObject(j, "p", ck->p);
+    add_exact(j, "lam", ck->lam);
+    add_exact(j, "tl", ck->tl);
+    add_exact(j, "w", ck->w);
+    add_exact(j, "ds", ck->ds);
+    add_exact(j, "last_lambda", ck->last_lambda);
+    add_exact(j, "R_p", ck->R_p);
+    add_exact(j, "L_p", ck->L_p);
+    add_exact(j, "p", ck->p);
     cJSON_AddNumberToObject(j, "terms", ck->terms);
-    if (r->H) { /* exact in JSON: base and dir are integers, k a power of 2 */
+    if (r->H) { /* base and dir are integers, k a power of 2: all exact */
         tp_hess_memory hm;
         tp_hess_memory_get(r->H, &hm);
         cJSON *fm = cJSON_AddObjectToObject(j, "factor_memory");
         cJSON *ls = cJSON_AddArrayToObject(fm, "lifts");
         for (int l = 0; l < hm.nlift; l++) {
-            const double t[3] = { hm.base[l], hm.dir[l], hm.k[l] };
-            cJSON_AddItemToArray(ls, cJSON_CreateDoubleArray(t, 3));
+            cJSON *t = cJSON_CreateArray();
+            cJSON_AddItemToArray(t, cJSON_CreateNumber(hm.base[l]));
+            cJSON_AddItemToArray(t, cJSON_CreateNumber(hm.dir[l]));
+            cJSON_AddItemToArray(t, exact_number(hm.k[l]));
+            cJSON_AddItemToArray(ls, t);
         }
         cJSON_AddNumberToObject(fm, "fell_back", hm.fell_back);
     }
