@@ -211,6 +211,8 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         }
         l += dl;
         step = sqrt(ss / c->ops.nnode) + fabs(dl);
+        tp_log(2, "  corrector %2d  residual %.3e  %s  step %.3e  dlambda %.3e\n", it + 1, r,
+               stale ? "chord" : "fresh", step, dl);
         tp_count("cont.corrector_iter", 1);
     }
     return TP_OK;
