@@ -117,6 +117,9 @@ typedef struct opts {
     long N;
     double L0, p;
     double sigma_ks;        /* eigs: the shift-invert sigma in units of ks (default -1e-7) */
+    int k;                  /* eigs: eigenpairs wanted (default 6, a point's nev; 1 to 16) */
+    int ncv;                /* eigs: ARPACK's Lanczos basis size (0: eigs.c's default) */
+    double eig_tol;         /* eigs: ARPACK's relative tolerance (default 1e-10, analysis.eig_tol's) */
     int steps, reps;
     double theta_deg, dtheta_deg, theta_max_deg;
     double ftol[MAXLIST];
@@ -1068,9 +1071,9 @@ static int cmd_eigs(const opts *o)
     if (!rc) rc = scene_bent(&s, o, o->theta_deg);
     if (!rc) rc = tp_model_hessian(s.M, s.x, s.H);
     if (rc) { scene_free(&s); return line_error(out, rc); }
-    const int k = 6, n = 3 * s.m->nv;
-    tp_eig_opts eo = { .k = k, .sigma = o->sigma_ks * s.ks, .tol = 1e-10, .maxiter = 3000, .ncv = 0 };
-    double ev[6] = { 0 }, *vec = tp_malloc(sizeof(double) * k * n), *b = tp_malloc(sizeof(double) * n);
+    const int k = o->k, n = 3 * s.m->nv;
+    tp_eig_opts eo = { .k = k, .sigma = o->sigma_ks * s.ks, .tol = o->eig_tol, .maxiter = 3000, .ncv = o->ncv };
+    double ev[16] = { 0 }, *vec = tp_malloc(sizeof(double) * k * n), *b = tp_malloc(sizeof(double) * n);
     if (!vec || !b) { free(vec); free(b); scene_free(&s); return line_error(out, TP_ERR_NOMEM); }
     double tcold[MAXREP], twarm[MAXREP], tf[MAXREP], tsol[MAXREP];
     long op0 = tp_counter_get("eigs.opx"), ref0 = tp_counter_get("hess.refine");
@@ -1116,6 +1119,8 @@ static int cmd_eigs(const opts *o)
     jnum(out, "theta_deg", o->theta_deg);
     cJSON_AddNumberToObject(out, "k", k);
     jnum(out, "sigma", eo.sigma);
+    cJSON_AddNumberToObject(out, "ncv", eo.ncv);
+    jnum(out, "eig_tol", eo.tol);
     cJSON_AddNumberToObject(out, "converged", nconv);
     cJSON_AddNumberToObject(out, "converged_warm", nwarm);
     cJSON *e = cJSON_AddArrayToObject(out, "evals");
@@ -1471,7 +1476,7 @@ static void usage(void)
     fprintf(stderr,
             "usage: bench newton-vs-cg N [--ftol 1e-7,1e-10] [--cg-maxiter 20000] [--theta-max 3] [--dtheta 0.5]\n"
             "       bench iteration N [--reps 5] [--theta 1] [--state pressurized|reference] [--simplicial]\n"
-            "       bench eigs N [--reps 3] [--theta 1] [--sigma-ks -1e-7]\n"
+            "       bench eigs N [--reps 3] [--theta 1] [--sigma-ks -1e-7] [--k 6] [--ncv 0] [--eig-tol 1e-10]\n"
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
             "       bench relax N [--theta 1]\n"
@@ -1482,7 +1487,7 @@ int main(int argc, char **argv)
 {
     if (argc < 2) { usage(); return 2; }
     const char *cmd = argv[1];
-    opts o = { .sigma_ks = -1e-7, .N = 0, .L0 = 12, .p = 0.025, .steps = 2, .reps = 0, .theta_deg = 1, .dtheta_deg = 0.5,
+    opts o = { .sigma_ks = -1e-7, .k = 6, .eig_tol = 1e-10, .N = 0, .L0 = 12, .p = 0.025, .steps = 2, .reps = 0, .theta_deg = 1, .dtheta_deg = 0.5,
                .theta_max_deg = 3, .ftol = { 1e-7, 1e-10 }, .nftol = 2, .cg_maxiter = 20000,
                .sizes = { 5000, 10000, 20000, 40000, 80000, 113117, 230534 }, .nsizes = 7, .reference_state = -1 };
     int a = 2;
@@ -1506,6 +1511,9 @@ int main(int argc, char **argv)
         else if (!strcmp(k, "--steps")) o.steps = atoi(v);
         else if (!strcmp(k, "--L0")) o.L0 = atof(v);
         else if (!strcmp(k, "--sigma-ks")) o.sigma_ks = atof(v);
+        else if (!strcmp(k, "--k")) ok = (o.k = atoi(v)) >= 1 && o.k <= 16;
+        else if (!strcmp(k, "--ncv")) ok = (o.ncv = atoi(v)) >= 0;
+        else if (!strcmp(k, "--eig-tol")) ok = (o.eig_tol = atof(v)) >= 0;
         else ok = 0;
         if (!ok) { fprintf(stderr, "bench: bad option %s %s\n", k, v ? v : ""); usage(); return 2; }
         a++;
