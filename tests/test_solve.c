@@ -243,6 +243,18 @@ static void test_newton_expand(void **s)
     tp_mesh_free(&m);
 }
 
+/* y = x displaced by a smooth field of amplitude amp (R0), the fixed
+ * vertex left in place. */
+static void displaced(const tp_mesh *m, int fv, const double *x, double amp, double *y)
+{
+    for (int v = 0; v < m->nv; v++)
+        for (int d = 0; d < 3; d++) {
+            const double *p = m->x0 + 3 * v;
+            const double u = v == fv ? 0 : amp * sin(1.3 * p[0] + 0.7 * d) * cos(0.9 * p[2] - 0.4 * p[1] + d);
+            y[3 * v + d] = x[3 * v + d] + u;
+        }
+}
+
 /* L-BFGS on the factored Hessian (lbfgs.c).
  * From the far start of test_newton_expand (the straight tube, lids at 22
  * deg) it must converge (force below ftol) to a minimum: Newton from its
@@ -257,11 +269,11 @@ static void test_newton_expand(void **s)
  * one per TP_LBFGS_REFRESH iterations plus, per refactorization, the shift
  * ladder's rungs (each at most 10 here: a shift from 1e-8 of the diagonal
  * to 100 times it), and fewer than half of plain Newton's (about 100 here;
- * measured 21 and 29).
- * From that minimum displaced by a smooth field of 0.02 R0 L-BFGS must come
- * back to it: energy to 1e-10 relative, every coordinate to 1e-6 R0 (its
- * lowest eigenvalue is 2.5e-4, so a force below ftol = 1e-10 leaves the
- * state within about 4e-7 of it; measured 1e-12). */
+ * measured 21 and 29 before long steps were refused, 15 since).
+ * Then off Newton's minimum (below), and back to a minimum from 0.02 R0
+ * off it: energy to 1e-10 relative, every coordinate to 1e-6 R0 (its
+ * lowest eigenvalue is about 2.5e-4, so a force below ftol = 1e-10 leaves
+ * the state within about 4e-7 of it). */
 static void test_lbfgs(void **s)
 {
     tp_mesh *m;
@@ -295,14 +307,30 @@ static void test_lbfgs(void **s)
     assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
     assert_true(ev[0] > 0);
 
-    /* Near start: that minimum displaced by a smooth field of 0.02 R0. */
-    for (int v = 0; v < m->nv; v++)
-        for (int d = 0; d < 3; d++) {
-            const double *p = m->x0 + 3 * v;
-            const double u = v == fv ? 0 : 0.02 * sin(1.3 * p[0] + 0.7 * d) * cos(0.9 * p[2] - 0.4 * p[1] + d);
-            y1[3 * v + d] = x1[3 * v + d] + u;
-        }
+    /* Off Newton's end of the far descent by a smooth field of 0.02 R0: out
+     * of that shallow minimum's basin (ARPACK's lowest eigenvalue there
+     * 2.7e-4; even 0.002 R0 off it L-BFGS goes downhill), to the one 6.3e-4
+     * lower. L-BFGS's pairs once made a step of 5.6e4 R0 on the way, which
+     * the line search took (the pressure's work is unbounded below once the
+     * mesh blows up) before the shift ladder gave up; long steps are now
+     * the factor's alone (lbfgs.c). The descent must end at a minimum,
+     * confirmed as above. */
+    displaced(m, fv, x0, 0.02, x1);
+    o.maxiter = 2000;
+    assert_int_equal(tp_lbfgs(M, H, x1, &o, &s1), TP_OK);
+    fprintf(stderr, "off Newton's end: lbfgs %d iterations, %d factorizations, E %.15g, %ld long steps refused\n",
+            s1.iter, s1.nfactor, s1.energy, tp_counter_get("lbfgs.long_step_reset"));
+    assert_int_equal(s1.reason, TP_CONVERGED);
+    o.maxiter = 3;
+    assert_int_equal(tp_newton(M, H, x1, &o, &s2), TP_OK);
+    assert_int_equal(s2.reason, TP_CONVERGED);
+    assert_int_equal(tp_model_hessian(M, x1, H), TP_OK);
+    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
+    assert_true(ev[0] > 0);
+
+    /* Near start: that minimum displaced by the field again. */
     const double Emin = tp_model_energy(M, x1, NULL);
+    displaced(m, fv, x1, 0.02, y1);
     o.maxiter = 2000;
     assert_int_equal(tp_lbfgs(M, H, y1, &o, &s1), TP_OK);
     double dmax = 0;

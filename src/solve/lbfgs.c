@@ -20,7 +20,10 @@
  * change; the soft ones the pairs learn), and at once when d is not a
  * descent direction or the line search fails with a stale P. Pairs with
  * s.y <= 1e-10 |s| |y| (negative curvature along the step, common in a
- * snap) are skipped, so H_k stays definite.
+ * snap) are skipped, so H_k stays definite. A direction ten times the last
+ * step and longer than a quarter edge (RMS per vertex) is the pairs'
+ * amplification along one of small curvature, not the factor's: the pairs
+ * are dropped and the factor's own step taken ("lbfgs.long_step_reset").
  *
  * Line search: Newton's (tp_line_search, solve.h): backtracking on
  * Armijo (c1 = 1e-4) from a = 1, a step whose decrease is below the
@@ -133,6 +136,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
     st->reason = TP_MAXITER;
     int since = -1; /* iterations since P was factored; -1: factor now */
+    double last_step = 0; /* the last accepted step's RMS per vertex */
     for (int it = 0; it < o->maxiter; it++) {
         double frms = tp_rms_free(g, m->nv, fv, NULL);
         st->energy = E;
@@ -147,6 +151,20 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         if ((rc = direction(H, &p, g, d)) != TP_OK) break;
         tp_time_add("lbfgs.direction", tp_wtime() - ts);
         double slope = dot(g, d, n), xrms = tp_rms_per_vertex(d, m->nv);
+        /* A step ten times the last and longer than a quarter edge is the
+         * pairs' doing (a pair of tiny positive curvature amplifies the step
+         * along it by P's curvature over its own), not P's: forget them and
+         * take P's step. From test_lbfgs's scene, 0.02 R0 off a shallow minimum, a
+         * step of 2.4e-2 (doubled) was followed by one of 5.6e4 that the
+         * line search accepted, the pressure's work unbounded below once
+         * the mesh blew up (E -9e10), and the run died in the shift ladder. */
+        if (p.count > 0 && xrms > 10 * last_step && xrms > 0.25 * m->edge_mean) {
+            p.count = 0;
+            tp_count("lbfgs.long_step_reset", 1);
+            if ((rc = direction(H, &p, g, d)) != TP_OK) break;
+            slope = dot(g, d, n);
+            xrms = tp_rms_per_vertex(d, m->nv);
+        }
         if (!(slope < 0) || !isfinite(xrms)) {
             if (since > 0) { /* a stale P: refactor and forget */
                 p.count = 0;
@@ -180,6 +198,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         since++;
         st->iter = it + 1;
         st->xrms = a * xrms;
+        last_step = a * xrms;
         st->energy = E;
         st->frms = ft;
         if (mu > st->shift_max) st->shift_max = mu;
