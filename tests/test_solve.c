@@ -255,6 +255,23 @@ static void displaced(const tp_mesh *m, int fv, const double *x, double amp, dou
         }
 }
 
+/* x is a minimum: Newton from it converges within 3 iterations (x is
+ * inside a minimum's quadratic basin) and ARPACK's lowest eigenvalue there
+ * is positive; returns that eigenvalue. x is left where Newton ends. */
+static double confirmed_minimum(tp_model *M, tp_hess *H, double *x)
+{
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 3, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats st;
+    assert_int_equal(tp_newton(M, H, x, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
+    double ev[1];
+    tp_eig_opts eo = { .k = 1, .sigma = -1e-3, .tol = 0, .maxiter = 1000 };
+    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
+    assert_true(ev[0] > 0);
+    return ev[0];
+}
+
 /* L-BFGS on the factored Hessian (lbfgs.c).
  * From the far start of test_newton_expand (the straight tube, lids at 22
  * deg) it must converge (force below ftol) to a minimum: Newton from its
@@ -285,7 +302,7 @@ static void test_lbfgs(void **s)
     memcpy(x0, m->x0, sizeof(double) * n);
     memcpy(x1, m->x0, sizeof(double) * n);
     tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
-    tp_solve_stats s0, s1, s2;
+    tp_solve_stats s0, s1;
     assert_int_equal(tp_newton(M, H, x0, &o, &s0), TP_OK);
     o.maxiter = 2000;
     assert_int_equal(tp_lbfgs(M, H, x1, &o, &s1), TP_OK);
@@ -298,14 +315,7 @@ static void test_lbfgs(void **s)
     assert_true(s1.frms < o.ftol);
     assert_true(2 * s1.nfactor < s0.nfactor);
     assert_true(s1.nfactor <= refresh + 10 * s1.nshift);
-    o.maxiter = 3;
-    assert_int_equal(tp_newton(M, H, x1, &o, &s2), TP_OK);
-    assert_int_equal(s2.reason, TP_CONVERGED);
-    assert_int_equal(tp_model_hessian(M, x1, H), TP_OK);
-    double ev[1];
-    tp_eig_opts eo = { .k = 1, .sigma = -1e-3, .tol = 0, .maxiter = 1000 };
-    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
-    assert_true(ev[0] > 0);
+    (void)confirmed_minimum(M, H, x1);
 
     /* Off Newton's end of the far descent by a smooth field of 0.02 R0: out
      * of that shallow minimum's basin (ARPACK's lowest eigenvalue there
@@ -316,27 +326,20 @@ static void test_lbfgs(void **s)
      * the factor's alone (lbfgs.c). The descent must end at a minimum,
      * confirmed as above. */
     displaced(m, fv, x0, 0.02, x1);
-    o.maxiter = 2000;
     assert_int_equal(tp_lbfgs(M, H, x1, &o, &s1), TP_OK);
     fprintf(stderr, "off Newton's end: lbfgs %d iterations, %d factorizations, E %.15g, %ld long steps refused\n",
             s1.iter, s1.nfactor, s1.energy, tp_counter_get("lbfgs.long_step_reset"));
     assert_int_equal(s1.reason, TP_CONVERGED);
-    o.maxiter = 3;
-    assert_int_equal(tp_newton(M, H, x1, &o, &s2), TP_OK);
-    assert_int_equal(s2.reason, TP_CONVERGED);
-    assert_int_equal(tp_model_hessian(M, x1, H), TP_OK);
-    assert_int_equal(tp_eigs_smallest(H, &eo, NULL, 0, NULL, ev, NULL), 1);
-    assert_true(ev[0] > 0);
+    const double ev0 = confirmed_minimum(M, H, x1);
 
     /* Near start: that minimum displaced by the field again. */
     const double Emin = tp_model_energy(M, x1, NULL);
     displaced(m, fv, x1, 0.02, y1);
-    o.maxiter = 2000;
     assert_int_equal(tp_lbfgs(M, H, y1, &o, &s1), TP_OK);
     double dmax = 0;
     for (int i = 0; i < n; i++) dmax = fmax(dmax, fabs(y1[i] - x1[i]));
     fprintf(stderr, "near start: lbfgs %d iterations, %d factorizations, E %.15g against %.15g, max distance %.3g "
-                    "(lowest eigenvalue %.3g)\n", s1.iter, s1.nfactor, s1.energy, Emin, dmax, ev[0]);
+                    "(lowest eigenvalue %.3g)\n", s1.iter, s1.nfactor, s1.energy, Emin, dmax, ev0);
     assert_int_equal(s1.reason, TP_CONVERGED);
     assert_close(s1.energy, Emin, 1e-10 * fabs(Emin));
     assert_true(dmax < 1e-6);

@@ -149,22 +149,23 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         }
         double ts = tp_wtime();
         if ((rc = direction(H, &p, g, d)) != TP_OK) break;
-        tp_time_add("lbfgs.direction", tp_wtime() - ts);
-        double slope = dot(g, d, n), xrms = tp_rms_per_vertex(d, m->nv);
+        double xrms = tp_rms_per_vertex(d, m->nv);
         /* A step ten times the last and longer than a quarter edge is the
-         * pairs' doing (a pair of tiny positive curvature amplifies the step
-         * along it by P's curvature over its own), not P's: forget them and
-         * take P's step. From test_lbfgs's scene, 0.02 R0 off a shallow minimum, a
-         * step of 2.4e-2 (doubled) was followed by one of 5.6e4 that the
-         * line search accepted, the pressure's work unbounded below once
-         * the mesh blew up (E -9e10), and the run died in the shift ladder. */
+         * pairs' doing (a pair of tiny positive curvature amplifies the
+         * step along it by P's curvature over its own), not P's: forget
+         * them and take P's step. From test_lbfgs's scene, 0.02 R0 off a
+         * shallow minimum, a step of 2.4e-2 (doubled) was followed by one
+         * of 5.6e4 that the line search accepted, the pressure's work
+         * unbounded below once the mesh blew up (E -9e10), and the run
+         * died in the shift ladder. */
         if (p.count > 0 && xrms > 10 * last_step && xrms > 0.25 * m->edge_mean) {
             p.count = 0;
             tp_count("lbfgs.long_step_reset", 1);
             if ((rc = direction(H, &p, g, d)) != TP_OK) break;
-            slope = dot(g, d, n);
             xrms = tp_rms_per_vertex(d, m->nv);
         }
+        tp_time_add("lbfgs.direction", tp_wtime() - ts);
+        double slope = dot(g, d, n);
         if (!(slope < 0) || !isfinite(xrms)) {
             if (since > 0) { /* a stale P: refactor and forget */
                 p.count = 0;
