@@ -10,7 +10,8 @@
  *  - chord Newton at fixed load reaches plain Newton's root with fewer
  *    factorizations;
  *  - a stop flag interrupts a step and a location without changing the
- *    accepted point.
+ *    accepted point;
+ *  - a corrector failure caps the steps that follow (no grow-fail cycle).
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -211,13 +212,12 @@ static void test_tangent_after_shifted_eigs(void **s)
     for (int st = 0; st < 60 && tp_cont_x(c)[0] > -1; st++) {
         assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
         assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
-        double tl, w, ds;
-        const double *tx, *warm;
-        tp_cont_snapshot(c, &tl, &w, &ds, &tx, &warm);
+        tp_cont_state cs;
+        tp_cont_snapshot(c, &cs);
         const double u = tp_cont_x(c)[0];
         const double t[3] = { 1, 0.3, 2 * u };
-        const double nt = sqrt(w * (t[0] * t[0] + t[1] * t[1]) + t[2] * t[2]);
-        const double cosang = (w * (tx[0] * t[0] + tx[1] * t[1]) + tl * t[2]) / nt;
+        const double nt = sqrt(cs.w * (t[0] * t[0] + t[1] * t[1]) + t[2] * t[2]);
+        const double cosang = (cs.w * (cs.tx[0] * t[0] + cs.tx[1] * t[1]) + cs.tl * t[2]) / nt;
         assert_true(fabs(cosang) > 1 - 1e-10);
         checked++;
     }
@@ -635,6 +635,58 @@ static void test_chord_newton(void **s)
     for (int i = 0; i < el.N; i++) assert_true(fabs(xb[i] - root[i]) < 1e-12);
 }
 
+/* ---- the step control's memory of a failed corrector ------------------
+ * E = (x - l^2)^2 / 2, the branch x = l^2, with an edge to the corrector's
+ * basin: the gradient is NaN wherever |x - l^2| > EDGE_U, so a step fails
+ * exactly where its predictor leaves the band, at ds ~ sqrt(2 EDGE_U / k)
+ * for the branch's curvature k, and the corrector converges in two
+ * iterations inside it (with corr_target 5 every accepted step is easy: the
+ * step grows by 1.5). Without the memory a failure at D is followed by D/2,
+ * 0.75 D and a failure at 1.125 D: one failure per two accepted points (38
+ * on 67 points measured). With it, D/2, 0.75 D, then the cap 0.8 D raised
+ * by 1.1 per point: a failure per five points where D were constant (13 on
+ * 61); D varies along the branch, so the test allows one per four. */
+#define EDGE_U 1e-3
+static double q_E(const double *x, double l, void *p) { return 0.5 * (x[0] - l * l) * (x[0] - l * l); }
+static void q_g(const double *x, double l, double *g, void *p) { g[0] = x[0] - l * l; }
+static void q_gl(const double *x, double l, double *g, void *p) { g[0] = -2 * l; }
+static double q_El(const double *x, double l, void *p) { return -2 * l * (x[0] - l * l); }
+static void q_H(const double *x, double l, double *H, void *p) { H[0] = 1; }
+static int edge_grad(void *ctx, const double *x, double l, double *g)
+{
+    d_grad(ctx, x, l, g);
+    if (fabs(x[0] - l * l) > EDGE_U) g[0] = NAN;
+    return 0;
+}
+static void test_failed_step_memory(void **s)
+{
+    dense d = { .n = 1, .E = q_E, .g = q_g, .gl = q_gl, .El = q_El, .H = q_H };
+    tp_cont_ops ops = dense_ops(&d);
+    ops.gradient = edge_grad;
+    tp_cont_opts o = base_opts();
+    o.ds_max = 10;
+    o.lam_min = -1;
+    o.corr_target = 5;
+    double x0 = 0;
+    tp_cont *c = tp_cont_create(&ops, &o, &x0, 0.0);
+    assert_non_null(c);
+    const long f0 = tp_counter_get("cont.rejected_corrector");
+    int ev, steps = 0;
+    tp_reason why;
+    tp_cont_point pt;
+    while (tp_cont_lambda(c) < 1.5) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        assert_close(tp_cont_x(c)[0], tp_cont_lambda(c) * tp_cont_lambda(c), 1e-10);
+        steps++;
+    }
+    const long failed = tp_counter_get("cont.rejected_corrector") - f0;
+    fprintf(stderr, "failed step memory: %d points, %ld failed correctors\n", steps, failed);
+    assert_true(failed >= 1); /* the edge was met */
+    assert_true(4 * failed <= steps);
+    tp_cont_free(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -648,6 +700,7 @@ int main(void)
         cmocka_unit_test(test_envelope),
         cmocka_unit_test(test_chord_newton),
         cmocka_unit_test(test_stop_flag),
+        cmocka_unit_test(test_failed_step_memory),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -291,6 +291,7 @@ static void test_ckpt_values(void **state)
     assert_int_equal(ck.terms, 31);
     assert_string_equal(ck.label, "fundamental");
     assert_true(ck.lam == 0.01 && ck.w == 0.02 && ck.ds == 0.05 && ck.R_p == 1.07 && ck.L_p == 2.54);
+    assert_true(ck.ds_cap == 0); /* absent (an older checkpoint): no cap */
     tiny_free(&t);
 }
 
@@ -329,6 +330,8 @@ static void test_ckpt_bad_scalars(void **state)
         { "\"step\":1", "\"step\":1.5", "'step'" },       { "\"step\":1", "\"step\":3e9", "'step'" },
         { "\"terms\":31", "\"terms\":32", "'terms'" },    { "\"w\":0.02", "\"w\":0", "'w'" },
         { "\"ds\":0.05", "\"ds\":-0.05", "'ds'" },        { "\"R_p\":1.07", "\"R_p\":null", "'R_p'" },
+        { "\"ds\":0.05", "\"ds\":0.05,\"ds_cap\":-0.01", "'ds_cap'" },
+        { "\"ds\":0.05", "\"ds\":0.05,\"ds_cap\":\"0.04\"", "'ds_cap'" },
         { "\"nv\":1", "\"nv\":1e10", "10000000000 vertices" }, { "\"version\":1", "\"version\":2", "version 2" },
         { "\"fundamental\"", "\"a,b\"", "label" },        { "\"fundamental\"", "\"\"", "label" },
         { "\"#fnv\"", "\"0123456789abcdef\"", "does not belong" },

@@ -434,10 +434,11 @@ static void test_ckpt_exact(void **s)
     tp_run r = { .mesh = &m, .H = NULL, .summary = cJSON_CreateObject(), .ckpt_slot = -1 };
     snprintf(r.dir, sizeof r.dir, "build/test-runs/ckpt-exact");
     tp_ckpt ck = { .step = 11, .nrows = 12, .lam = 0.34957874181795096, .tl = 0.56607707475760038,
-                   .w = 0.011979653575518293, .ds = 0.024189029329973327, .last_lambda = 0.30512345678901237,
+                   .w = 0.011979653575518293, .ds = 0.024189029329973327, .ds_cap = 0.019351223463978662,
+                   .last_lambda = 0.30512345678901237,
                    .R_p = 1.0224021234567891, .L_p = 3.0123456789012349, .p = 0.10000000000000002, .terms = 0 };
     snprintf(ck.label, sizeof ck.label, "fundamental");
-    const double *v[] = { &ck.lam, &ck.tl, &ck.w, &ck.ds, &ck.last_lambda, &ck.R_p, &ck.L_p, &ck.p };
+    const double *v[] = { &ck.lam, &ck.tl, &ck.w, &ck.ds, &ck.ds_cap, &ck.last_lambda, &ck.R_p, &ck.L_p, &ck.p };
     int inexact = 0; /* how many a 15-digit print would have changed */
     for (size_t k = 0; k < sizeof v / sizeof v[0]; k++) {
         char b[32];
@@ -451,7 +452,8 @@ static void test_ckpt_exact(void **s)
     double xb[9];
     void *sum = NULL;
     assert_int_equal(tp_ckpt_read(r.dir, 1, &back, xb, xb + 3, xb + 6, &sum), TP_OK);
-    const double *w[] = { &back.lam, &back.tl, &back.w, &back.ds, &back.last_lambda, &back.R_p, &back.L_p, &back.p };
+    const double *w[] = { &back.lam,         &back.tl,  &back.w,   &back.ds, &back.ds_cap,
+                          &back.last_lambda, &back.R_p, &back.L_p, &back.p };
     for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
         if (memcmp(v[k], w[k], sizeof(double)))
             fail_msg("scalar %zu: wrote %.17g, read %.17g", k, *v[k], *w[k]);

@@ -304,24 +304,20 @@ int tp_cont_describe(tp_cont *c, tp_cont_point *pt)
     return TP_OK;
 }
 
-void tp_cont_snapshot(const tp_cont *c, double *tl, double *w, double *ds, const double **tx,
-                      const double **warm)
+void tp_cont_snapshot(const tp_cont *c, tp_cont_state *s)
 {
-    *tl = c->tl;
-    *w = c->w;
-    *ds = c->ds;
-    *tx = c->tx;
-    *warm = c->warm;
+    *s = (tp_cont_state){ .tx = c->tx, .warm = c->warm, .tl = c->tl, .w = c->w, .ds = c->ds, .ds_cap = c->ds_cap };
 }
 
-int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds, const double *warm,
-                   tp_cont_point *pt)
+int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt)
 {
     const size_t sz = sizeof(double) * c->n;
-    c->w = w;
-    c->ds = ds;
-    memcpy(c->warm, warm, sz);
-    memcpy(c->txn, tx, sz); /* the saved tangent orients the recomputed one */
+    const double tl = s->tl;
+    c->w = s->w;
+    c->ds = s->ds;
+    c->ds_cap = s->ds_cap;
+    memcpy(c->warm, s->warm, sz);
+    memcpy(c->txn, s->tx, sz); /* the saved tangent orients the recomputed one */
     int rc = tpc_describe_at(c, c->x, c->lam, &c->cur);
     if (!rc) rc = c->ops.gradient(c->ops.ctx, c->x, c->lam, c->g);
     if (rc) return rc;
@@ -331,6 +327,27 @@ int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds,
     c->have_tangent = 1;
     *pt = c->cur;
     return TP_OK;
+}
+
+/* The memory of a failed corrector. The corrector's basin has an edge:
+ * where a step of D failed (the corrector and the natural-parameter
+ * fallback, each a run of factorizations), D/2 is accepted easily and the
+ * growth by 1.5 per easy step reaches 1.125 D two points later and fails
+ * again, a 2-cycle that at 113k vertices spent 2434 of the sinusoidal
+ * branch's 3336 s (bench/RESULTS.md item 17). So a failure at D caps the
+ * accepted steps at TP_CAP_FAILED D; each easy step taken at the cap
+ * raises it by TP_CAP_RELAX (a branch that grows easier regains its
+ * steps), and a cap above ds_max is dropped. */
+#define TP_CAP_FAILED 0.8
+#define TP_CAP_RELAX 1.1
+static void grow_capped(tp_cont *c, int iters)
+{
+    if (c->ds_cap > 0) {
+        if (c->ds_taken >= c->ds_cap && iters <= c->o.corr_target - 2) c->ds_cap *= TP_CAP_RELAX;
+        if (c->ds_cap >= c->o.ds_max) c->ds_cap = 0;
+        else if (c->ds > c->ds_cap) c->ds = c->ds_cap;
+    }
+    c->ds = fmin(c->o.ds_max, c->ds);
 }
 
 int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
@@ -368,6 +385,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 }
             }
         }
+        const int failed = !ok; /* the corrector, and the fallback if any, failed */
         tp_cont_point np;
         double tln = 0;
         if (ok) {
@@ -410,6 +428,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         }
         if (!ok) {
             tp_log(2, "  continuation: step %.3g rejected at lambda %.10g: %s\n", c->ds, c->lam, c->why);
+            if (failed) c->ds_cap = TP_CAP_FAILED * c->ds;
             c->ds *= 0.5;
             tp_count("cont.rejected", 1);
             continue;
@@ -439,7 +458,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
          * corr_target + 2 (chord iterations are cheap: the band is wide). */
         if (iters <= c->o.corr_target - 2) c->ds *= 1.5;
         else if (iters > c->o.corr_target + 2) c->ds *= 0.7;
-        c->ds = fmin(c->o.ds_max, c->ds);
+        grow_capped(c, iters);
         *reason = (ln > c->o.lam_max || ln < c->o.lam_min) ? TP_MAXITER : TP_CONVERGED;
         return TP_OK;
     }

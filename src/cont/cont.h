@@ -24,7 +24,11 @@
  * to ds0/4), or when the corrector fails (no convergence in corr_maxit
  * iterations, growing residual, non-finite values); it stays within
  * [ds_min, ds_max], and a step below ds_min stops the branch with
- * TP_STEP_TOO_SMALL. The corrector is a chord method: it reuses the last
+ * TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the steps that
+ * follow are capped at 0.8 times the one that failed, the cap rising by
+ * 1.1 per easy step taken at it (arclength.c grow_capped; without it the
+ * growth by 1.5 retried the failed size two points later, every time).
+ * The corrector is a chord method: it reuses the last
  * factorization while the residual falls fourfold per iteration.
  *
  * Convergence: the RMS force below ftol and the last step below xtol, or a
@@ -164,14 +168,17 @@ const tp_cont_point *tp_cont_current(const tp_cont *c);
 int tp_cont_describe(tp_cont *c, tp_cont_point *pt);
 
 /* Checkpoints: what the next step depends on beyond x and lambda (the unit
- * tangent, the norm's weight, the step, the eigen warm start). Restoring
+ * tangent, the norm's weight, the step and its cap, the eigen warm start). Restoring
  * them and describing the point again (which rebuilds the factorization in
  * place exactly, all of it being deterministic) continues the branch bit for
  * bit as if it had not stopped. */
-void tp_cont_snapshot(const tp_cont *c, double *tl, double *w, double *ds, const double **tx,
-                      const double **warm);
-int tp_cont_resume(tp_cont *c, const double *tx, double tl, double w, double ds, const double *warm,
-                   tp_cont_point *pt);
+typedef struct tp_cont_state {
+    const double *tx, *warm; /* the unit tangent's x part; the eigen warm start */
+    double tl, w;            /* the tangent's lambda part; the norm's weight */
+    double ds, ds_cap;       /* the next step; the step control's memory (0: none) */
+} tp_cont_state;
+void tp_cont_snapshot(const tp_cont *c, tp_cont_state *s);
+int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt);
 
 /* Branch switching at a located bifurcation: perturbs ev->x by +-amp along
  * ev->mode at lambda = ev->lam + dlam (just past the event), relaxes with

@@ -11,6 +11,8 @@ struct tp_cont {
     int n;
     double w;                      /* weight of x in the arclength norm */
     double ds, ds_taken;
+    double ds_cap;                 /* 0, or the most the next accepted step may grow to
+                                      (the memory of a failed corrector, arclength.c) */
     double *x, *tx, lam, tl;       /* current point and unit tangent */
     double *x_prev, *tx_prev, lam_prev, tl_prev;
     tp_cont_point cur, prev;

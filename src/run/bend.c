@@ -150,12 +150,11 @@ static int hoop(bend *b, const double *x, double *kth)
 static void reference_predict(const tp_cont *c, int n, int k, double h, double *x, double *prev)
 {
     if (k == 1) {
-        double tl, w, ds;
-        const double *tx, *warm;
-        tp_cont_snapshot(c, &tl, &w, &ds, &tx, &warm);
+        tp_cont_state s;
+        tp_cont_snapshot(c, &s);
         memcpy(prev, x, sizeof(double) * n);
-        if (tx && fabs(tl) >= TP_NEAR_FOLD_TL)
-            for (int i = 0; i < n; i++) x[i] += h * tx[i] / tl;
+        if (s.tx && fabs(s.tl) >= TP_NEAR_FOLD_TL)
+            for (int i = 0; i < n; i++) x[i] += h * s.tx[i] / s.tl;
         return;
     }
     for (int i = 0; i < n; i++) {
@@ -983,7 +982,9 @@ int tp_scene_bend(tp_run *r)
         obs o;
         if (resuming) {
             resuming = 0;
-            if ((rc = tp_cont_resume(c, ck_tx, ck.tl, ck.w, ck.ds, ck_warm, &pt)) != TP_OK) { tp_cont_free(&c); break; }
+            const tp_cont_state s = { .tx = ck_tx, .warm = ck_warm, .tl = ck.tl, .w = ck.w, .ds = ck.ds,
+                                      .ds_cap = ck.ds_cap };
+            if ((rc = tp_cont_resume(c, &s, &pt)) != TP_OK) { tp_cont_free(&c); break; }
             par->theta = pt.lam;
         } else {
             if ((rc = tp_cont_describe(c, &pt)) != TP_OK) { tp_cont_free(&c); break; }
@@ -1077,9 +1078,13 @@ int tp_scene_bend(tp_run *r)
                               .nrows = rows0 + tp_csv_nrows(b.csv), .last_lambda = last_lambda, .R_p = r->R_p,
                               .L_p = r->L_p, .p = par->p, .terms = par->terms, .lam = tp_cont_lambda(c) };
                 snprintf(k.label, sizeof k.label, "%s", label);
-                const double *tx, *warm;
-                tp_cont_snapshot(c, &k.tl, &k.w, &k.ds, &tx, &warm);
-                if ((rc = tp_ckpt_write(r, &k, tp_cont_x(c), tx, warm)) != TP_OK) break;
+                tp_cont_state s;
+                tp_cont_snapshot(c, &s);
+                k.tl = s.tl;
+                k.w = s.w;
+                k.ds = s.ds;
+                k.ds_cap = s.ds_cap;
+                if ((rc = tp_ckpt_write(r, &k, tp_cont_x(c), s.tx, s.warm)) != TP_OK) break;
                 if (tp_stop_signal) {
                     why_stop = "interrupted by a signal after a checkpoint: continue with tubepath run --resume DIR";
                     r->interrupted = tp_stop_signal;

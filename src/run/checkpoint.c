@@ -117,6 +117,7 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     add_exact(j, "tl", ck->tl);
     add_exact(j, "w", ck->w);
     add_exact(j, "ds", ck->ds);
+    add_exact(j, "ds_cap", ck->ds_cap);
     add_exact(j, "last_lambda", ck->last_lambda);
     add_exact(j, "R_p", ck->R_p);
     add_exact(j, "L_p", ck->L_p);

@@ -37,6 +37,8 @@ typedef struct tp_ckpt {
     long nrows;               /* rows of branch.csv covered */
     char label[32];
     double lam, tl, w, ds;    /* continuation state (cont.h, tp_cont_snapshot) */
+    double ds_cap;            /* the step control's memory ("ds_cap", absent in older
+                                 checkpoints: 0, none) */
     double last_lambda;       /* the wrinkled branch's last wavelength (classification) */
     double R_p, L_p, p;       /* pressurized radius, length and the pressure */
     unsigned terms;           /* the model's active terms (hands on) */

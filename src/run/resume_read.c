@@ -156,6 +156,20 @@ static int read_json_scalars(const cJSON *j, const char *pj, int nv, double v[K_
     return TP_OK;
 }
 
+/* "ds_cap" (optional; absent in checkpoints older than the step control's
+ * memory, arclength.c: 0, no cap): a finite number >= 0. */
+static int read_ds_cap(const cJSON *j, const char *pj, double *ds_cap)
+{
+    *ds_cap = 0;
+    if (!cJSON_GetObjectItem(j, "ds_cap")) return TP_OK;
+    int rc = num(j, "ds_cap", pj, ds_cap);
+    if (!rc && !(*ds_cap >= 0)) {
+        tp_error_set(TP_ERR_INPUT, "%s: 'ds_cap' = %.17g must be >= 0", pj, *ds_cap);
+        rc = TP_ERR_INPUT;
+    }
+    return rc;
+}
+
 /* "factor_memory" (optional): {"lifts": [[base, dir, k], ...], "fell_back":
  * 0|1}, integers where they must be; tp_hess_memory_set checks the values
  * against the Hessian (bend.c). The "lu_back" that checkpoints carried
@@ -245,9 +259,10 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
     cJSON *j = cJSON_ParseWithLength(sj, lj);
     free(sj);
     if (!j) { tp_error_set(TP_ERR_INPUT, "%s: not valid JSON", pj); return TP_ERR_INPUT; }
-    double v[K_N];
+    double v[K_N], ds_cap = 0;
     tp_hess_memory hm;
     int rc = read_json_scalars(j, pj, nv, v);
+    if (!rc) rc = read_ds_cap(j, pj, &ds_cap);
     if (!rc) rc = read_factor_memory(j, pj, &hm);
     /* The .bin the .json belongs to: "bin" names one of the two slots the
      * writer alternates between (absent: the single file of older runs). */
@@ -278,6 +293,7 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
         ck->tl = v[K_TL];
         ck->w = v[K_W];
         ck->ds = v[K_DS];
+        ck->ds_cap = ds_cap;
         ck->last_lambda = v[K_LAST_LAMBDA];
         ck->R_p = v[K_RP];
         ck->L_p = v[K_LP];
