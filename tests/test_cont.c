@@ -670,7 +670,7 @@ static void test_failed_step_memory(void **s)
     double x0 = 0;
     tp_cont *c = tp_cont_create(&ops, &o, &x0, 0.0);
     assert_non_null(c);
-    const long f0 = tp_counter_get("cont.rejected_corrector");
+    const long f0 = tp_counter_get("cont.rejected_corrector"), c0 = tp_counter_get("cont.step_capped");
     int ev, steps = 0;
     tp_reason why;
     tp_cont_point pt;
@@ -683,6 +683,7 @@ static void test_failed_step_memory(void **s)
     const long failed = tp_counter_get("cont.rejected_corrector") - f0;
     fprintf(stderr, "failed step memory: %d points, %ld failed correctors\n", steps, failed);
     assert_true(failed >= 1); /* the edge was met */
+    assert_true(tp_counter_get("cont.step_capped") > c0);
     assert_true(4 * failed <= steps);
     tp_cont_free(&c);
 }

@@ -337,7 +337,8 @@ int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt)
  * branch's 3336 s (bench/RESULTS.md item 17). So a failure at D caps the
  * accepted steps at TP_CAP_FAILED D; each easy step taken at the cap
  * raises it by TP_CAP_RELAX (a branch that grows easier regains its
- * steps), and a cap above ds_max is dropped. */
+ * steps), and a cap above ds_max is dropped. Counted "cont.step_capped"
+ * where it holds a step back. */
 #define TP_CAP_FAILED 0.8
 #define TP_CAP_RELAX 1.1
 static void grow_capped(tp_cont *c, int iters)
@@ -345,7 +346,10 @@ static void grow_capped(tp_cont *c, int iters)
     if (c->ds_cap > 0) {
         if (c->ds_taken >= c->ds_cap && iters <= c->o.corr_target - 2) c->ds_cap *= TP_CAP_RELAX;
         if (c->ds_cap >= c->o.ds_max) c->ds_cap = 0;
-        else if (c->ds > c->ds_cap) c->ds = c->ds_cap;
+        else if (c->ds > c->ds_cap) {
+            c->ds = c->ds_cap;
+            tp_count("cont.step_capped", 1);
+        }
     }
     c->ds = fmin(c->o.ds_max, c->ds);
 }
