@@ -639,9 +639,9 @@ static void test_chord_newton(void **s)
  * E = (x - l^2)^2 / 2, the branch x = l^2, with an edge to the corrector's
  * basin: the gradient is NaN wherever |x - l^2| > EDGE_U, so a step fails
  * exactly where its predictor leaves the band, at ds ~ sqrt(2 EDGE_U / k)
- * for the branch's curvature k, and the corrector converges in two
- * iterations inside it (with corr_target 5 every accepted step is easy: the
- * step grows by 1.5). Without the memory a failure at D is followed by D/2,
+ * for the branch's curvature k, and the corrector converges in two or
+ * three iterations inside it (with corr_target 5 every accepted step is
+ * easy: the step grows by 1.5). Without the memory a failure at D is followed by D/2,
  * 0.75 D and a failure at 1.125 D: one failure per two accepted points (38
  * on 67 points measured). With it, D/2, 0.75 D, then the cap 0.8 D raised
  * by 1.1 per point: a failure per five points where D were constant (13 on
