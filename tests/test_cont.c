@@ -11,7 +11,8 @@
  *    factorizations;
  *  - a stop flag interrupts a step and a location without changing the
  *    accepted point;
- *  - a corrector failure caps the steps that follow (no grow-fail cycle).
+ *  - a corrector failure caps the steps that follow (no grow-fail cycle);
+ *  - an iterate below ftol is kept when the step from it raises the force.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -688,6 +689,60 @@ static void test_failed_step_memory(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a point converged to ftol is kept when the next step leaves it ---
+ * E = (x - l)^2 / 2 + y^3 / 3 - h2 y: the branch x = l is straight (the
+ * predictor lands on it), and y is a soft mode, H_yy = 2 y, with roots at
+ * y = +-sqrt(h2). Held at y0 = 1e-9 the force is h2 - y0^2 ~ 5e-9, below
+ * ftol = 1e-8, but the Newton step along y is (h2 - y0^2) / (2 y0) = 2.5:
+ * it lands where the force is 6.25. That step is taken because the
+ * predictor has not moved less than xtol; the corrector must return to the
+ * predictor (converged, force below ftol) rather than fail there (before
+ * the rule every step failed, to ds_min; the 113k wrinkled branch met the
+ * same at forces of 1e-10, docs/DECISIONS.md). */
+#define SOFT_H2 5e-9
+static double s_E(const double *x, double l, void *p)
+{
+    return 0.5 * (x[0] - l) * (x[0] - l) + x[1] * x[1] * x[1] / 3 - SOFT_H2 * x[1];
+}
+static void s_g(const double *x, double l, double *g, void *p) { g[0] = x[0] - l; g[1] = x[1] * x[1] - SOFT_H2; }
+static void s_gl(const double *x, double l, double *g, void *p) { g[0] = -1; g[1] = 0; }
+static double s_El(const double *x, double l, void *p) { return -(x[0] - l); }
+static void s_H(const double *x, double l, double *H, void *p)
+{
+    H[0] = 1;
+    H[1] = H[2] = 0;
+    H[3] = 2 * x[1];
+}
+static void test_soft_mode_converged_iterate(void **s)
+{
+    dense d = { .n = 2, .E = s_E, .g = s_g, .gl = s_gl, .El = s_El, .H = s_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ftol = 1e-8;
+    const double y0 = 1e-9, x0[2] = { 0, y0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
+    assert_non_null(c);
+    const long r0 = tp_counter_get("cont.corrector_returned"), f0 = tp_counter_get("cont.rejected_corrector");
+    int ev, steps = 0;
+    tp_reason why;
+    tp_cont_point pt;
+    while (tp_cont_lambda(c) < 1.0) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        const double *x = tp_cont_x(c);
+        assert_close(x[0], tp_cont_lambda(c), 1e-12);
+        assert_true(fabs(x[1] - y0) < 1e-15); /* the predictor's, not the 2.5 the step reached */
+        assert_true(pt.res < o.ftol);
+        steps++;
+    }
+    fprintf(stderr, "soft mode: %d points, %ld returned to the converged iterate\n", steps,
+            tp_counter_get("cont.corrector_returned") - r0);
+    assert_true(steps >= 5);
+    assert_int_equal(tp_counter_get("cont.corrector_returned") - r0, steps);
+    assert_int_equal(tp_counter_get("cont.rejected_corrector"), f0);
+    tp_cont_free(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -702,6 +757,7 @@ int main(void)
         cmocka_unit_test(test_chord_newton),
         cmocka_unit_test(test_stop_flag),
         cmocka_unit_test(test_failed_step_memory),
+        cmocka_unit_test(test_soft_mode_converged_iterate),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -133,6 +133,23 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (rc) return rc;
         double r = tpc_rms(c, g);
         *lam = l; /* the iterate's lambda, also when the corrector gives up */
+        /* A step from an iterate already below ftol that did not lower the
+         * force: that iterate is the answer. The step was taken only because
+         * it had not yet moved less than xtol; along a soft mode (the
+         * wrinkles' phase at 113k: force 4e-11, a fresh Newton step of 3e-4
+         * R0 raising it to 1.8e-6) the full step leaves the quadratic model,
+         * and the corrector, and the fallback after it, failed at a point
+         * already converged to the user's tolerance (docs/DECISIONS.md). */
+        if (it > 0 && rprev < c->o.ftol && !(r < rprev)) {
+            memcpy(x, xk, sizeof(double) * n);
+            *lam = lk;
+            *res = rprev;
+            *iters = it;
+            *ok = 1;
+            tp_count("cont.corrector_stalled", 1);
+            tp_count("cont.corrector_returned", 1);
+            return TP_OK;
+        }
         /* A chord step that raised the residual: undo it and refactor at the
          * iterate it started from (near a singular point a stale
          * factorization sends the step far along the critical mode). */
