@@ -133,14 +133,21 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (rc) return rc;
         double r = tpc_rms(c, g);
         *lam = l; /* the iterate's lambda, also when the corrector gives up */
-        /* A step from an iterate already below ftol that did not lower the
-         * force: that iterate is the answer. The step was taken only because
-         * it had not yet moved less than xtol; along a soft mode (the
-         * wrinkles' phase at 113k: force 4e-11, a fresh Newton step of 3e-4
-         * R0 raising it to 1.8e-6) the full step leaves the quadratic model,
-         * and the corrector, and the fallback after it, failed at a point
-         * already converged to the user's tolerance (docs/DECISIONS.md). */
-        if (it > 0 && rprev < c->o.ftol && !(r < rprev)) {
+        /* A step from an iterate already below ftol that raised the force
+         * more than tenfold: that iterate is the answer. The step was taken
+         * only because it had not yet moved less than xtol; along a soft
+         * mode (the wrinkles' phase at 113k: force 1e-10, a fresh Newton
+         * step of 3e-4 R0 raising it to 1.7e-6) the full step leaves the
+         * quadratic model, and the corrector, and the fallback after it,
+         * failed at a point already converged to the user's tolerance
+         * (docs/DECISIONS.md). The factor 10 (the divergence test's) keeps
+         * the rule off the floor a stale chord factorization reaches, where
+         * the force moves by noise of a factor 2 or 3 and the decision
+         * would turn on the state's last bits (the chord undo below handles
+         * those). */
+        if (it > 0 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
+            tp_log(2, "  corrector %2d  residual %.3e  raised from %.3e below ftol: that iterate kept\n", it + 1, r,
+                   rprev);
             memcpy(x, xk, sizeof(double) * n);
             *lam = lk;
             *res = rprev;

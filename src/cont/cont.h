@@ -39,8 +39,9 @@
  * with the state still 7e-4 R0 RMS from its equilibrium, docs/DECISIONS.md).
  * Such a point meets the user's force tolerance and is accepted; counted
  * "cont.corrector_stalled". So is an iterate below ftol whose next step
- * (taken because the last one was above xtol) did not lower the force:
- * the corrector returns to it (also counted "cont.corrector_returned").
+ * (taken because the last one was above xtol) raised the force more than
+ * tenfold: the corrector returns to it (also counted
+ * "cont.corrector_returned").
  * Where the corrector fails from a stable point
  * (its full steps along such a mode raise the force) and the problem
  * offers ops.minimize, the step is retried at fixed lambda, the
