@@ -20,6 +20,8 @@ struct tp_cont {
     double *xn, *txn;              /* trial point */
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *warm;                  /* last critical mode (eigen warm start) */
+    int corr_neg;                  /* inertia of the corrector's last fresh factorization
+                                      (exact, at an iterate near its end), -1 if none */
     char why[240];                 /* the last rejection's reason */
 };
 
