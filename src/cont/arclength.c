@@ -111,9 +111,10 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
 /* Corrector from the predictor (xp, lp) = (x0 + s tx0, l0 + s tl0) on the
  * hyperplane orthogonal to (tx0, tl0). On success x, *lam hold the
  * corrected point, *iters the iterations; returns TP_OK and sets *ok. */
-int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int fresh,
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int flags,
                 double *x, double *lam, int *iters, double *res, int *ok)
 {
+    const int fresh = flags & TPC_FRESH;
     const int n = c->n;
     const double w = c->w;
     double *xp = c->xp, *g = c->g, *a = c->a, *b = c->b, *xk = c->xk;
@@ -145,8 +146,12 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
          * the rule off the floor a stale chord factorization reaches, where
          * the force moves by noise of a factor 2 or 3 and the decision
          * would turn on the state's last bits (the chord undo below handles
-         * those). */
-        if (it > 0 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
+         * those). Not in the event location: next to a bifurcation the
+         * soft mode is the critical one, the steps that follow converge
+         * (quadratically, 2e-9 -> 5e-12 in the quick start) towards the
+         * fundamental state, and the located state is an output: the quick
+         * start's K_hat medial at the onset moved 0.6% when it was kept. */
+        if ((flags & TPC_KEEP_CONVERGED) && it > 0 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
             tp_log(2, "  corrector %2d  residual %.3e  raised from %.3e below ftol: that iterate kept\n", it + 1, r,
                    rprev);
             memcpy(x, xk, sizeof(double) * n);
@@ -396,7 +401,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         }
         double ln, res;
         int iters, ok;
-        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, 0, c->xn, &ln, &iters, &res, &ok);
+        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, TPC_KEEP_CONVERGED, c->xn, &ln, &iters, &res, &ok);
         if (rc) return rc;
         if (!ok) {
             snprintf(c->why, sizeof c->why, "corrector stopped after %d iterations at rms force %.3g (ftol %.3g)",

@@ -43,7 +43,7 @@
  * "cont.corrector_stalled". So is an iterate below ftol whose next step
  * (taken because the last one was above xtol) raised the force more than
  * tenfold: the corrector returns to it (also counted
- * "cont.corrector_returned").
+ * "cont.corrector_returned"; in a step, not in the event location).
  * Where the corrector fails from a stable point
  * (its full steps along such a mode raise the force) and the problem
  * offers ops.minimize, the step is retried at fixed lambda, the

@@ -29,9 +29,13 @@ double tpc_dot(const double *a, const double *b, int n);
 double tpc_rms(const tp_cont *c, const double *v);
 int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, double tlo, double *tx,
                 double *tl);
-/* fresh: factor at the predictor first (the last factorization is from
- * elsewhere); otherwise start with the one in place (chord). */
-int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int fresh,
+/* tpc_correct's flags. TPC_FRESH: factor at the predictor first (the last
+ * factorization is from elsewhere); otherwise start with the one in place
+ * (chord). TPC_KEEP_CONVERGED: an iterate below ftol from which the next
+ * step raised the force tenfold is the answer (a step's corrector; the
+ * event location goes on, arclength.c). */
+enum { TPC_FRESH = 1, TPC_KEEP_CONVERGED = 2 };
+int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int flags,
                 double *x, double *lam, int *iters, double *res, int *ok);
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt);
 

@@ -51,7 +51,7 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
         memcpy(x, c->x, sizeof(double) * c->n);
         lam = c->lam;
     } else {
-        rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, 1, x, &lam, &iters, &res, &ok);
+        rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, TPC_FRESH, x, &lam, &iters, &res, &ok);
         if (rc) return rc;
         /* Next to a bifurcation point the bordered Jacobian itself is
          * singular (both branches pass through it) and the corrector
