@@ -696,28 +696,49 @@ static void test_failed_step_memory(void **s)
 }
 
 /* ---- a point converged to ftol is kept when the next step leaves it ---
- * E = (x - l)^2 / 2 + y^3 / 3 - h2 y: the branch x = l is straight (the
- * predictor lands on it), and y is a soft mode, H_yy = 2 y, with roots at
- * y = +-sqrt(h2). Held at y0 = 1e-9 the force is h2 - y0^2 ~ 5e-9, below
- * ftol = 1e-8, but the Newton step along y is (h2 - y0^2) / (2 y0) = 2.5:
- * it lands where the force is 6.25. That step is taken because the
- * predictor has not moved less than xtol; the corrector must return to the
- * predictor (converged, force below ftol) rather than fail there (before
- * the rule every step failed, to ds_min; the 113k wrinkled branch met the
- * same at forces of 1e-10, docs/DECISIONS.md). */
-#define SOFT_H2 5e-9
+ * E = e^2 / 2 + eta y + (delta + beta e^2) y^2 / 2 + kappa y^4 / 4 with
+ * e = x - l^2: the branch x = l^2 and a soft coordinate y, held near 0 where
+ * its force is eta = 5e-9 (ftol 1e-8). While the corrector converges in x,
+ * beta e^2 stiffens y and its steps are small; once x has converged (e ~
+ * 1e-6 after one step) H_yy ~ delta + beta e^2 is tiny, and the full Newton
+ * step along y, about eta / H_yy ~ 5e-3, lands where kappa y^3 raises the
+ * force tenfold and more (the 113k wrinkles' phase mode, docs/DECISIONS.md:
+ * 1.2e-10 -> 1.7e-6). The corrector must return to the iterate before that
+ * step: corrected in x (not the predictor, whose e is ~1e-3), y still near
+ * 0 (elsewhere the stall rule ends the corrector at the force floor eta,
+ * and y creeps towards its root, -1.7e-3, by the small stiffened steps).
+ * Before the rule the corrector went on along y. */
+#define SOFT_ETA 5e-9
+#define SOFT_DELTA 1e-8
+#define SOFT_BETA 1e6
 static double s_E(const double *x, double l, void *p)
 {
-    return 0.5 * (x[0] - l) * (x[0] - l) + x[1] * x[1] * x[1] / 3 - SOFT_H2 * x[1];
+    const double e = x[0] - l * l, y = x[1];
+    return 0.5 * e * e + SOFT_ETA * y + 0.5 * (SOFT_DELTA + SOFT_BETA * e * e) * y * y + 0.25 * y * y * y * y;
 }
-static void s_g(const double *x, double l, double *g, void *p) { g[0] = x[0] - l; g[1] = x[1] * x[1] - SOFT_H2; }
-static void s_gl(const double *x, double l, double *g, void *p) { g[0] = -1; g[1] = 0; }
-static double s_El(const double *x, double l, void *p) { return -(x[0] - l); }
+static void s_g(const double *x, double l, double *g, void *p)
+{
+    const double e = x[0] - l * l, y = x[1];
+    g[0] = e * (1 + SOFT_BETA * y * y);
+    g[1] = SOFT_ETA + (SOFT_DELTA + SOFT_BETA * e * e) * y + y * y * y;
+}
+static void s_gl(const double *x, double l, double *g, void *p)
+{
+    const double e = x[0] - l * l, y = x[1];
+    g[0] = -2 * l * (1 + SOFT_BETA * y * y);
+    g[1] = -4 * l * SOFT_BETA * e * y;
+}
+static double s_El(const double *x, double l, void *p)
+{
+    const double e = x[0] - l * l, y = x[1];
+    return -2 * l * e * (1 + SOFT_BETA * y * y);
+}
 static void s_H(const double *x, double l, double *H, void *p)
 {
-    H[0] = 1;
-    H[1] = H[2] = 0;
-    H[3] = 2 * x[1];
+    const double e = x[0] - l * l, y = x[1];
+    H[0] = 1 + SOFT_BETA * y * y;
+    H[1] = H[2] = 2 * SOFT_BETA * e * y;
+    H[3] = SOFT_DELTA + SOFT_BETA * e * e + 3 * y * y;
 }
 static void test_soft_mode_converged_iterate(void **s)
 {
@@ -725,26 +746,33 @@ static void test_soft_mode_converged_iterate(void **s)
     tp_cont_ops ops = dense_ops(&d);
     tp_cont_opts o = base_opts();
     o.ftol = 1e-8;
-    const double y0 = 1e-9, x0[2] = { 0, y0 };
+    const double x0[2] = { 0, 0 };
     tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
     assert_non_null(c);
     const long r0 = tp_counter_get("cont.corrector_returned"), f0 = tp_counter_get("cont.rejected_corrector");
     int ev, steps = 0;
     tp_reason why;
     tp_cont_point pt;
-    while (tp_cont_lambda(c) < 1.0) {
+    double y_prev = 0;
+    /* to l = 0.45, while y is still below 1e-5: beyond, its creep towards
+     * the root stiffens the mode (3 y^2 ~ delta) and the case is another */
+    while (tp_cont_lambda(c) < 0.45) {
+        const long k0 = tp_counter_get("cont.corrector_returned");
         assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
         assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
-        const double *x = tp_cont_x(c);
-        assert_close(x[0], tp_cont_lambda(c), 1e-12);
-        assert_true(fabs(x[1] - y0) < 1e-15); /* the predictor's, not the 2.5 the step reached */
+        const double *x = tp_cont_x(c), l = tp_cont_lambda(c);
+        assert_true(fabs(x[0] - l * l) < 1e-6); /* corrected: the predictor is off by ~1e-3 */
+        assert_true(fabs(x[1]) < 1e-5);         /* never across the step along y (0.35) */
+        /* where the iterate was kept: y where the step found it */
+        if (tp_counter_get("cont.corrector_returned") > k0) assert_true(fabs(x[1] - y_prev) < 1e-6);
         assert_true(pt.res < o.ftol);
+        y_prev = x[1];
         steps++;
     }
-    fprintf(stderr, "soft mode: %d points, %ld returned to the converged iterate\n", steps,
-            tp_counter_get("cont.corrector_returned") - r0);
+    const long kept = tp_counter_get("cont.corrector_returned") - r0;
+    fprintf(stderr, "soft mode: %d points, %ld returned to the converged iterate\n", steps, kept);
     assert_true(steps >= 5);
-    assert_int_equal(tp_counter_get("cont.corrector_returned") - r0, steps);
+    assert_true(kept >= 1);
     assert_int_equal(tp_counter_get("cont.rejected_corrector"), f0);
     tp_cont_free(&c);
 }

@@ -150,8 +150,13 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
          * soft mode is the critical one, the steps that follow converge
          * (quadratically, 2e-9 -> 5e-12 in the quick start) towards the
          * fundamental state, and the located state is an output: the quick
-         * start's K_hat medial at the onset moved 0.6% when it was kept. */
-        if ((flags & TPC_KEEP_CONVERGED) && it > 0 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
+         * start's K_hat medial at the onset moved 0.6% when it was kept.
+         * Never the predictor itself (it >= 2: the iterate kept is one a
+         * step made): a short step's predictor can meet ftol, and keeping
+         * it walked bend_p026's sinusoidal branch along its tangents,
+         * uncorrected, the force creeping from 7e-10 to ftol, into a
+         * corrector that no longer converged. */
+        if ((flags & TPC_KEEP_CONVERGED) && it >= 2 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
             tp_log(2, "  corrector %2d  residual %.3e  raised from %.3e below ftol: that iterate kept\n", it + 1, r,
                    rprev);
             memcpy(x, xk, sizeof(double) * n);
