@@ -12,7 +12,7 @@
  *  - a stop flag interrupts a step and a location without changing the
  *    accepted point;
  *  - a corrector failure caps the steps that follow (no grow-fail cycle);
- *  - an iterate below ftol is kept when the step from it raises the force;
+ *  - a corrector failing after an iterate met ftol returns that iterate;
  *  - several crossings seen in the corrector's factorization cut the step
  *    before the point's eigen-solve, with the same points and event.
  * The linear algebra is dense (an eigen-decomposition per factorization),
@@ -703,9 +703,9 @@ static void test_failed_step_memory(void **s)
  * 1e-6 after one step) H_yy ~ delta + beta e^2 is tiny, and the full Newton
  * step along y, about eta / H_yy ~ 5e-3, lands where kappa y^3 raises the
  * force tenfold and more (the 113k wrinkles' phase mode, docs/DECISIONS.md:
- * 1.2e-10 -> 1.7e-6). The corrector must return to the iterate before that
- * step: corrected in x (not the predictor, whose e is ~1e-3), y still near
- * 0 (elsewhere the stall rule ends the corrector at the force floor eta,
+ * 1.2e-10 -> 1.7e-6). The corrector then fails (the divergence test), and
+ * must return the iterate before that step, which met ftol: corrected in x
+ * (not the predictor, whose e is ~1e-3), y still near 0 (elsewhere the stall rule ends the corrector at the force floor eta,
  * and y creeps towards its root, -1.7e-3, by the small stiffened steps).
  * Before the rule the corrector went on along y. */
 #define SOFT_ETA 5e-9

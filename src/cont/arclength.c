@@ -108,6 +108,31 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
     return TP_OK;
 }
 
+/* A step's corrector that fails after an iterate of its own met ftol
+ * returns that iterate (the lowest force of those), converged: the iterate
+ * was stepped from only because its step was still above xtol, and along a
+ * soft mode the full steps after it left the quadratic model (the 113k
+ * wrinkles' phase mode: 1.2e-10 -> 1.7e-6, then corr_maxit and a
+ * natural-parameter fallback of 50 iterations, docs/DECISIONS.md). Only on
+ * failure: where the corrector goes on to converge it ends where it always
+ * did (next to a bifurcation, where the soft mode is the critical one, the
+ * steps after such a rise converge towards the branch, and keeping the
+ * iterate at once moved bend_p026's sinusoidal branch off its path). Not
+ * the predictor (an uncorrected point), and not in the event location
+ * (TPC_KEEP_CONVERGED), whose located state is an output. */
+static int keep_best(tp_cont *c, int flags, double *x, double *lam, double *res, int *ok)
+{
+    if (!(flags & TPC_KEEP_CONVERGED) || !(c->rbest < c->o.ftol)) return TP_OK;
+    tp_log(2, "  corrector failed at rms force %.3e: its iterate at %.3e below ftol kept\n", *res, c->rbest);
+    memcpy(x, c->xbest, sizeof(double) * c->n);
+    *lam = c->lbest;
+    *res = c->rbest;
+    *ok = 1;
+    tp_count("cont.corrector_stalled", 1);
+    tp_count("cont.corrector_returned", 1);
+    return TP_OK;
+}
+
 /* Corrector from the predictor (xp, lp) = (x0 + s tx0, l0 + s tl0) on the
  * hyperplane orthogonal to (tx0, tl0). On success x, *lam hold the
  * corrected point, *iters the iterations; returns TP_OK and sets *ok. */
@@ -124,6 +149,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     int stale = !fresh, undone = 0;
     *ok = 0;
     c->corr_neg = -1;
+    c->rbest = INFINITY;
     *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
         if (c->o.stop && *c->o.stop) {
@@ -135,39 +161,6 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (rc) return rc;
         double r = tpc_rms(c, g);
         *lam = l; /* the iterate's lambda, also when the corrector gives up */
-        /* A step from an iterate already below ftol that raised the force
-         * more than tenfold: that iterate is the answer. The step was taken
-         * only because it had not yet moved less than xtol; along a soft
-         * mode (the wrinkles' phase at 113k: force 1e-10, a fresh Newton
-         * step of 3e-4 R0 raising it to 1.7e-6) the full step leaves the
-         * quadratic model, and the corrector, and the fallback after it,
-         * failed at a point already converged to the user's tolerance
-         * (docs/DECISIONS.md). The factor 10 (the divergence test's) keeps
-         * the rule off the floor a stale chord factorization reaches, where
-         * the force moves by noise of a factor 2 or 3 and the decision
-         * would turn on the state's last bits (the chord undo below handles
-         * those). Not in the event location: next to a bifurcation the
-         * soft mode is the critical one, the steps that follow converge
-         * (quadratically, 2e-9 -> 5e-12 in the quick start) towards the
-         * fundamental state, and the located state is an output: the quick
-         * start's K_hat medial at the onset moved 0.6% when it was kept.
-         * Never the predictor itself (it >= 2: the iterate kept is one a
-         * step made): a short step's predictor can meet ftol, and keeping
-         * it walked bend_p026's sinusoidal branch along its tangents,
-         * uncorrected, the force creeping from 7e-10 to ftol, into a
-         * corrector that no longer converged. */
-        if ((flags & TPC_KEEP_CONVERGED) && it >= 2 && rprev < c->o.ftol && !(r <= 10 * rprev)) {
-            tp_log(2, "  corrector %2d  residual %.3e  raised from %.3e below ftol: that iterate kept\n", it + 1, r,
-                   rprev);
-            memcpy(x, xk, sizeof(double) * n);
-            *lam = lk;
-            *res = rprev;
-            *iters = it;
-            *ok = 1;
-            tp_count("cont.corrector_stalled", 1);
-            tp_count("cont.corrector_returned", 1);
-            return TP_OK;
-        }
         /* A chord step that raised the residual: undo it and refactor at the
          * iterate it started from (near a singular point a stale
          * factorization sends the step far along the critical mode). */
@@ -183,7 +176,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         }
         *res = r;
         *iters = it;
-        if (!isfinite(r)) return TP_OK;
+        if (!isfinite(r)) return keep_best(c, flags, x, lam, res, ok);
         if (res0 < 0) res0 = r;
         /* Converged: force and step below tolerance, or a force below
          * tolerance that no longer decreases (cont.h: the round-off floor,
@@ -194,9 +187,15 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
             *lam = l;
             return TP_OK;
         }
+        if (it > 0 && r < c->rbest && r < c->o.ftol) {
+            memcpy(c->xbest, x, sizeof(double) * n);
+            c->lbest = l;
+            c->rbest = r;
+        }
         const double r_before = rprev;
         rprev = r;
-        if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol)) return TP_OK;
+        if (it == c->o.corr_maxit || (it >= 2 && r > 10 * res0 && r > c->o.ftol))
+            return keep_best(c, flags, x, lam, res, ok);
         /* Chord steps: keep the factorization in place (from the last point
          * described, or from the previous iteration) while the residual
          * falls at least fourfold per iteration; refactor at the iterate
@@ -243,7 +242,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
             }
         } else {
             if (brc) tp_error_clear();
-            return TP_OK; /* rejected: the step is cut */
+            return keep_best(c, flags, x, lam, res, ok); /* else rejected: the step is cut */
         }
         l += dl;
         step = sqrt(ss / c->ops.nnode) + fabs(dl);
@@ -264,7 +263,7 @@ tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const dou
     c->n = ops->n;
     const size_t sz = sizeof(double) * (size_t)ops->n;
     double **bufs[] = { &c->x, &c->tx, &c->x_prev, &c->tx_prev, &c->xn, &c->txn, &c->g, &c->dg, &c->a,
-                        &c->b, &c->xp, &c->xk, &c->warm };
+                        &c->b, &c->xp, &c->xk, &c->xbest, &c->warm };
     for (size_t k = 0; k < sizeof bufs / sizeof bufs[0]; k++)
         if (!(*bufs[k] = tp_malloc(sz))) { tp_cont_free(&c); return NULL; }
     memcpy(c->x, x0, sz);
@@ -279,7 +278,7 @@ void tp_cont_free(tp_cont **cp)
     tp_cont *c = *cp;
     if (!c) return;
     free(c->x); free(c->tx); free(c->x_prev); free(c->tx_prev); free(c->xn); free(c->txn);
-    free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->xk); free(c->warm);
+    free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->xk); free(c->xbest); free(c->warm);
     free(c);
     *cp = NULL;
 }

@@ -40,11 +40,10 @@
  * the wrinkles: eigenvalue 1e-6 of the wrinkling modes', a stall at 1e-10
  * with the state still 7e-4 R0 RMS from its equilibrium, docs/DECISIONS.md).
  * Such a point meets the user's force tolerance and is accepted; counted
- * "cont.corrector_stalled". So is an iterate below ftol, made by at least
- * one corrector step, whose next step (taken because the last one was
- * above xtol) raised the force more than tenfold: the corrector returns to
- * it (also counted "cont.corrector_returned"; in a step, not in the event
- * location).
+ * "cont.corrector_stalled". So is, where a step's corrector fails after
+ * one of its iterates (not the predictor) met ftol, the lowest such iterate
+ * (it was stepped from only because its step was above xtol; also counted
+ * "cont.corrector_returned"; not in the event location).
  * Where the corrector fails from a stable point
  * (its full steps along such a mode raise the force) and the problem
  * offers ops.minimize, the step is retried at fixed lambda, the

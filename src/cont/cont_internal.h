@@ -19,6 +19,7 @@ struct tp_cont {
     int have_tangent;
     double *xn, *txn;              /* trial point */
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
+    double *xbest, lbest, rbest;   /* the corrector's lowest iterate below ftol (keep_best) */
     double *warm;                  /* last critical mode (eigen warm start) */
     int corr_neg;                  /* inertia of the corrector's last fresh factorization
                                       (exact, at an iterate near its end), -1 if none */
@@ -31,9 +32,9 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
                 double *tl);
 /* tpc_correct's flags. TPC_FRESH: factor at the predictor first (the last
  * factorization is from elsewhere); otherwise start with the one in place
- * (chord). TPC_KEEP_CONVERGED: an iterate below ftol from which the next
- * step raised the force tenfold is the answer (a step's corrector; the
- * event location goes on, arclength.c). */
+ * (chord). TPC_KEEP_CONVERGED: a corrector that fails after one of its
+ * iterates met ftol returns that iterate, converged (a step's corrector;
+ * not the event location's, arclength.c keep_best). */
 enum { TPC_FRESH = 1, TPC_KEEP_CONVERGED = 2 };
 int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int flags,
                 double *x, double *lam, int *iters, double *res, int *ok);
