@@ -148,7 +148,6 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     double l = lp, lk = lp, res0 = -1, rprev = INFINITY, step = INFINITY;
     int stale = !fresh, undone = 0;
     *ok = 0;
-    c->corr_neg = -1;
     c->rbest = INFINITY;
     *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
@@ -205,7 +204,6 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if ((it == 0 && fresh) || undone == 1 || (it > 0 && r > 0.25 * r_before)) {
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
             tp_count("cont.corrector_factor", 1);
-            c->corr_neg = fi.neg;
             stale = 0;
             if (undone == 1) undone = 2;
         } else if (it > 0) {
@@ -412,7 +410,6 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                      iters, res, c->o.ftol);
             if (c->ops.minimize && c->cur.neg == 0) {
                 /* Natural-parameter fallback (cont.h): from the predictor, at its lambda. */
-                c->corr_neg = -1;
                 ln = c->lam + c->ds * c->tl;
                 for (int i = 0; i < n; i++) c->xn[i] = c->x[i] + c->ds * c->tx[i];
                 if ((rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok)) != TP_OK) return rc;
@@ -428,21 +425,6 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         const int failed = !ok; /* the corrector, and the fallback if any, failed */
         tp_cont_point np;
         double tln = 0;
-        /* Several crossings already in the inertia of the corrector's last
-         * fresh factorization (exact, at an iterate near the point): the
-         * step would be rejected below after the point's eigen-solve and
-         * factorization, on an indefinite H the most expensive of a step;
-         * reject it before them (cont.h). */
-        const int retry_crossings = c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min;
-        int early = 0;
-        if (ok && retry_crossings && c->corr_neg >= 0 && abs(c->corr_neg - c->cur.neg) > 1) {
-            ok = 0;
-            early = 1;
-            tp_count("cont.rejected_crossings", 1);
-            tp_count("cont.rejected_crossings_early", 1);
-            snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step (the corrector's inertia)",
-                     abs(c->corr_neg - c->cur.neg));
-        }
         if (ok) {
             rc = tpc_describe_at(c, c->xn, ln, &np);
             if (rc == TP_ERR_NUMERIC) {
@@ -473,12 +455,12 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
              * that they are reported together, as a multiple event: the
              * wrinkle modes of a finite tube come in nearly degenerate
              * pairs, symmetric and antisymmetric about its middle). */
-            if (ok && abs(np.neg - c->cur.neg) > 1 && retry_crossings) {
+            if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min) {
                 ok = 0;
                 tp_count("cont.rejected_crossings", 1);
                 snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(np.neg - c->cur.neg));
             }
-        } else if (!early) {
+        } else {
             tp_count("cont.rejected_corrector", 1);
         }
         if (!ok) {

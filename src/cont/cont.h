@@ -21,9 +21,7 @@
  * corr_target - 2 corrector iterations), shrinks by 0.7 after a hard one
  * (more than corr_target + 2), and is cut in half when the tangent turns by
  * more than max_angle, when several eigenvalues cross zero in one step (down
- * to ds0/4; seen already in the inertia of the corrector's last fresh
- * factorization, the step is cut before the point's eigen-solve, counted
- * "cont.rejected_crossings_early"), or when the corrector fails (no convergence in corr_maxit
+ * to ds0/4), or when the corrector fails (no convergence in corr_maxit
  * iterations, growing residual, non-finite values); it stays within
  * [ds_min, ds_max], and a step below ds_min stops the branch with
  * TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the steps that

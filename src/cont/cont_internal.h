@@ -21,8 +21,6 @@ struct tp_cont {
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *xbest, lbest, rbest;   /* the corrector's lowest iterate below ftol (keep_best) */
     double *warm;                  /* last critical mode (eigen warm start) */
-    int corr_neg;                  /* inertia of the corrector's last fresh factorization
-                                      (exact, at an iterate near its end), -1 if none */
     char why[240];                 /* the last rejection's reason */
 };
 
