@@ -689,19 +689,19 @@ static void test_failed_step_memory(void **s)
     tp_cont_free(&c);
 }
 
-/* ---- a point converged to ftol is kept when the next step leaves it ---
- * E = e^2 / 2 + eta y + (delta + beta e^2) y^2 / 2 + kappa y^4 / 4 with
+/* ---- a failing corrector keeps the iterate that met ftol --------------
+ * E = e^2 / 2 + eta y + (delta + beta e^2) y^2 / 2 + y^4 / 4 with
  * e = x - l^2: the branch x = l^2 and a soft coordinate y, held near 0 where
  * its force is eta = 5e-9 (ftol 1e-8). While the corrector converges in x,
- * beta e^2 stiffens y and its steps are small; once x has converged (e ~
- * 1e-6 after one step) H_yy ~ delta + beta e^2 is tiny, and the full Newton
- * step along y, about eta / H_yy ~ 5e-3, lands where kappa y^3 raises the
- * force tenfold and more (the 113k wrinkles' phase mode, docs/DECISIONS.md:
- * 1.2e-10 -> 1.7e-6). The corrector then fails (the divergence test), and
- * must return the iterate before that step, which met ftol: corrected in x
- * (not the predictor, whose e is ~1e-3), y still near 0 (elsewhere the stall rule ends the corrector at the force floor eta,
- * and y creeps towards its root, -1.7e-3, by the small stiffened steps).
- * Before the rule the corrector went on along y. */
+ * beta e^2 stiffens y and its steps are small; once x has converged H_yy ~
+ * delta + beta e^2 is tiny, and the full Newton step along y (0.35 here)
+ * lands where y^3 raises the force past the divergence test (the 113k
+ * wrinkles' phase mode, docs/DECISIONS.md: 1.2e-10 -> 1.7e-6). The
+ * corrector fails, and must return its iterate before that step, which met
+ * ftol: corrected in x (not the predictor, whose e is ~1e-3), y where the
+ * step found it. Elsewhere the stall rule ends the corrector at the force
+ * floor eta, and y creeps towards its root, -1.7e-3, by small stiffened
+ * steps. Before the rule a point was accepted across the step along y. */
 #define SOFT_ETA 5e-9
 #define SOFT_DELTA 1e-8
 #define SOFT_BETA 1e6
