@@ -642,11 +642,12 @@ static void test_chord_newton(void **s)
  * exactly where its predictor leaves the band, at ds ~ sqrt(2 EDGE_U / k)
  * for the branch's curvature k, and the corrector converges in two or
  * three iterations inside it (with corr_target 5 every accepted step is
- * easy: the step grows by 1.5). Without the memory a failure at D is followed by D/2,
- * 0.75 D and a failure at 1.125 D: one failure per two accepted points (38
- * on 67 points measured). With it, D/2, 0.75 D, then the cap 0.8 D raised
- * by 1.1 per point: a failure per five points where D were constant (13 on
- * 61); D varies along the branch, so the test allows one per four. */
+ * easy: the step grows by 1.5). Without the memory a failure at D is
+ * followed by D/2, 0.75 D and a failure at 1.125 D: one failure per two
+ * accepted points (38 on 67 points measured). With it, D/2, 0.75 D, then
+ * the cap 0.8 D raised by 1.1 per point: a failure per five points where D
+ * were constant (13 on 61); D varies along the branch, so the test allows
+ * one per four. */
 #define EDGE_U 1e-3
 static double q_E(const double *x, double l, void *p) { return 0.5 * (x[0] - l * l) * (x[0] - l * l); }
 static void q_g(const double *x, double l, double *g, void *p) { g[0] = x[0] - l * l; }
