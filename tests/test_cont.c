@@ -12,7 +12,9 @@
  *  - a stop flag interrupts a step and a location without changing the
  *    accepted point;
  *  - a corrector failure caps the steps that follow (no grow-fail cycle);
- *  - a corrector failing after an iterate met ftol returns that iterate.
+ *  - a corrector failing after an iterate met ftol returns that iterate;
+ *  - several crossings seen in the corrector's factorization cut the step
+ *    before the point's eigen-solve, with the same points and event.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -35,6 +37,8 @@ typedef struct dense {
     double sigma;               /* eigs leaves H - sigma I factored, as shift-invert does */
     double poison_lam;          /* nonzero: the gradient is NaN within 1e-6 relative of it */
     int nfactor;                /* factorizations so far */
+    int neigs;                  /* eigen-solves so far */
+    int no_solve_inertia;       /* factorizations not asked for the inertia report none */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -60,6 +64,7 @@ static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_in
     fi->posdef = fi->neg == 0;
     fi->minor = d->n;
     fi->nnzL = 0;
+    if (d->no_solve_inertia && !want) fi->neg = -1;
     return 0;
 }
 static int d_solve(void *ctx, const double *b, double *y)
@@ -83,6 +88,7 @@ static int d_eigs(void *ctx, const double *x, double l, int k, const double *war
 {
     dense *d = ctx;
     tp_factor_info fi;
+    d->neigs++;
     d_factor(ctx, x, l, 1, &fi);
     if (k > d->n) k = d->n;
     for (int j = 0; j < k; j++) {
@@ -772,6 +778,109 @@ static void test_soft_mode_converged_iterate(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- several crossings seen in the corrector's own factorization -----
+ * E = exp(x) - l x + sum_i [(c_i - l) y_i^2 / 2 + y_i^4 / 4]: the branch
+ * x = log l, y = 0, along which four eigenvalues c_i - l cross zero
+ * within 0.06 in l. H_xx = exp(x) = l changes enough over a step that the
+ * chord corrector refactors, and that factorization's inertia (exact, at
+ * an iterate of nearly the point's l) already shows the crossings. The
+ * same branch is traced twice: with that inertia the steps that cross
+ * several eigenvalues are cut before the point's eigen-solve, once the
+ * point's own factorization confirms them; without it (the corrector's
+ * factorizations report none) after it. The points, the rejections and
+ * the event must be the same, with one eigen-solve fewer per early
+ * rejection (arclength.c cut_on_inertia). */
+static const double X_C[4] = { 2.0, 2.02, 2.04, 2.06 };
+static double x_E(const double *x, double l, void *p)
+{
+    double e = exp(x[0]) - l * x[0];
+    for (int i = 0; i < 4; i++) e += (X_C[i] - l) * x[1 + i] * x[1 + i] / 2 + pow(x[1 + i], 4) / 4;
+    return e;
+}
+static void x_g(const double *x, double l, double *g, void *p)
+{
+    g[0] = exp(x[0]) - l;
+    for (int i = 0; i < 4; i++) g[1 + i] = (X_C[i] - l) * x[1 + i] + pow(x[1 + i], 3);
+}
+static void x_gl(const double *x, double l, double *g, void *p)
+{
+    g[0] = -1;
+    for (int i = 0; i < 4; i++) g[1 + i] = -x[1 + i];
+}
+static double x_El(const double *x, double l, void *p)
+{
+    double e = -x[0];
+    for (int i = 0; i < 4; i++) e -= x[1 + i] * x[1 + i] / 2;
+    return e;
+}
+static void x_H(const double *x, double l, double *H, void *p)
+{
+    memset(H, 0, sizeof(double) * 25);
+    H[0] = exp(x[0]);
+    for (int i = 0; i < 4; i++) H[(1 + i) * 5 + 1 + i] = X_C[i] - l + 3 * x[1 + i] * x[1 + i];
+}
+typedef struct crossing_run {
+    double lam[64];
+    int npt, neigs, rejected, early, multiplicity;
+    double event_lam;
+} crossing_run;
+static void trace_crossings(int no_solve_inertia, crossing_run *r)
+{
+    dense d = { .n = 5, .E = x_E, .g = x_g, .gl = x_gl, .El = x_El, .H = x_H,
+                .no_solve_inertia = no_solve_inertia };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.8;
+    o.ds_max = 1.0;
+    o.corr_target = 12;
+    o.corr_maxit = 30;
+    o.nev = 5;
+    o.event_tol = 1e-6;
+    o.ftol = 1e-11;
+    const double x0[5] = { log(1.2), 0, 0, 0, 0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 1.2);
+    assert_non_null(c);
+    const long rj0 = tp_counter_get("cont.rejected_crossings"), e0 = tp_counter_get("cont.rejected_before_eigs");
+    memset(r, 0, sizeof *r);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev;
+    while (tp_cont_lambda(c) < 2.5 && r->npt < 64) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        r->lam[r->npt++] = pt.lam;
+        if (ev == TP_EVENT_BIFURCATION && r->multiplicity == 0) {
+            tp_event e;
+            memset(&e, 0, sizeof e);
+            assert_int_equal(tp_cont_locate(c, ev, &e), TP_OK);
+            r->multiplicity = e.multiplicity;
+            r->event_lam = e.lam;
+            tp_event_clear(&e);
+        }
+    }
+    r->neigs = d.neigs;
+    r->rejected = (int)(tp_counter_get("cont.rejected_crossings") - rj0);
+    r->early = (int)(tp_counter_get("cont.rejected_before_eigs") - e0);
+    tp_cont_free(&c);
+}
+static void test_crossings_seen_by_the_corrector(void **s)
+{
+    static crossing_run a, b;
+    trace_crossings(0, &a);
+    trace_crossings(1, &b);
+    fprintf(stderr, "crossings: %d points, %d rejections (%d early), %d eigen-solves against %d\n", a.npt,
+            a.rejected, a.early, a.neigs, b.neigs);
+    assert_true(a.early >= 1);
+    assert_int_equal(b.early, 0);
+    assert_int_equal(a.rejected, b.rejected);
+    assert_int_equal(a.npt, b.npt);
+    for (int i = 0; i < a.npt; i++) assert_true(a.lam[i] == b.lam[i]);
+    assert_int_equal(a.neigs, b.neigs - a.early);
+    /* the event: the first crossing, at l = 2, or a multiple one bracketing it */
+    assert_true(a.multiplicity >= 1 && a.event_lam == b.event_lam);
+    assert_true(a.event_lam > 1.99 && a.event_lam < 2.07);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -787,6 +896,7 @@ int main(void)
         cmocka_unit_test(test_stop_flag),
         cmocka_unit_test(test_failed_step_memory),
         cmocka_unit_test(test_soft_mode_converged_iterate),
+        cmocka_unit_test(test_crossings_seen_by_the_corrector),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

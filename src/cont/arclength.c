@@ -149,6 +149,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     int stale = !fresh, undone = 0;
     *ok = 0;
     c->rbest = INFINITY;
+    c->corr_neg = -1;
     *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
         if (c->o.stop && *c->o.stop) {
@@ -204,6 +205,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if ((it == 0 && fresh) || undone == 1 || (it > 0 && r > 0.25 * r_before)) {
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
             tp_count("cont.corrector_factor", 1);
+            c->corr_neg = fi.neg;
             stale = 0;
             if (undone == 1) undone = 2;
         } else if (it > 0) {
@@ -387,6 +389,42 @@ static void grow_capped(tp_cont *c, int iters)
     c->ds = fmin(c->o.ds_max, c->ds);
 }
 
+/* The rule on several crossings (tp_cont_step), applied before the point's
+ * eigen-solve where the corrector's last fresh factorization, at an iterate
+ * near the point, already shows them. The point's inertia is then taken
+ * first, by the factorization tpc_describe_at makes last (ops.factor at the
+ * point, inertia wanted); where it confirms the crossings the step is cut
+ * (*cut = 1, c->why set) without the eigen-solve and the tangent, on an
+ * indefinite H a step's costliest part (at 113k vertices each rejected trial
+ * onto the wrinkling onset paid an eigen-solve whose shift was lowered by
+ * failed LL^Ts). The state left is the one describe leaves: the same
+ * factorization, and the eigen-solve before it would have changed nothing
+ * later factorizations depend on (its LL^Ts keep no lifts, factor.c; its
+ * start vector is fixed, eigs.c), so the retried step and the branch are
+ * the same, bit for bit. Where the point's inertia does not confirm them
+ * the point is described as usual, one factorization dearer. Counted
+ * "cont.rejected_before_eigs". */
+static int cut_on_inertia(tp_cont *c, double ln, int *cut)
+{
+    *cut = 0;
+    if (c->corr_neg < 0 || abs(c->corr_neg - c->cur.neg) <= 1) return TP_OK;
+    tp_factor_info fi;
+    int rc = c->ops.factor(c->ops.ctx, c->xn, ln, 1, &fi);
+    if (rc) return rc;
+    if (fi.neg < 0) {
+        tp_count("cont.rejected_inertia", 1);
+        snprintf(c->why, sizeof c->why, "inertia unknown (zero pivot) at lambda %.10g", ln);
+    } else if (abs(fi.neg - c->cur.neg) > 1) {
+        tp_count("cont.rejected_crossings", 1);
+        snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(fi.neg - c->cur.neg));
+    } else {
+        return TP_OK;
+    }
+    tp_count("cont.rejected_before_eigs", 1);
+    *cut = 1;
+    return TP_OK;
+}
+
 int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
 {
     const int n = c->n;
@@ -410,6 +448,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                      iters, res, c->o.ftol);
             if (c->ops.minimize && c->cur.neg == 0) {
                 /* Natural-parameter fallback (cont.h): from the predictor, at its lambda. */
+                c->corr_neg = -1; /* its factorizations are the descent's own */
                 ln = c->lam + c->ds * c->tl;
                 for (int i = 0; i < n; i++) c->xn[i] = c->x[i] + c->ds * c->tx[i];
                 if ((rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok)) != TP_OK) return rc;
@@ -423,8 +462,12 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             }
         }
         const int failed = !ok; /* the corrector, and the fallback if any, failed */
+        const int retry_crossings = c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min;
         tp_cont_point np;
         double tln = 0;
+        int cut = 0;
+        if (ok && retry_crossings && (rc = cut_on_inertia(c, ln, &cut)) != TP_OK) return rc;
+        if (cut) ok = 0;
         if (ok) {
             rc = tpc_describe_at(c, c->xn, ln, &np);
             if (rc == TP_ERR_NUMERIC) {
@@ -455,12 +498,12 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
              * that they are reported together, as a multiple event: the
              * wrinkle modes of a finite tube come in nearly degenerate
              * pairs, symmetric and antisymmetric about its middle). */
-            if (ok && abs(np.neg - c->cur.neg) > 1 && c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min) {
+            if (ok && abs(np.neg - c->cur.neg) > 1 && retry_crossings) {
                 ok = 0;
                 tp_count("cont.rejected_crossings", 1);
                 snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(np.neg - c->cur.neg));
             }
-        } else {
+        } else if (!cut) {
             tp_count("cont.rejected_corrector", 1);
         }
         if (!ok) {

@@ -20,6 +20,7 @@ struct tp_cont {
     double *xn, *txn;              /* trial point */
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *xbest, lbest, rbest;   /* the corrector's lowest iterate below ftol (keep_best) */
+    int corr_neg;                  /* inertia of the corrector's last fresh factorization (-1: none) */
     double *warm;                  /* last critical mode (eigen warm start) */
     char why[240];                 /* the last rejection's reason */
 };
