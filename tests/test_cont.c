@@ -14,7 +14,8 @@
  *  - a corrector failure caps the steps that follow (no grow-fail cycle);
  *  - a corrector failing after an iterate met ftol returns that iterate;
  *  - several crossings seen in the corrector's factorization cut the step
- *    before the point's eigen-solve, with the same points and event.
+ *    before the point's eigen-solve, with the same points and event;
+ *  - below ftol the corrector keeps its factorization.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -39,6 +40,10 @@ typedef struct dense {
     int nfactor;                /* factorizations so far */
     int neigs;                  /* eigen-solves so far */
     int no_solve_inertia;       /* factorizations not asked for the inertia report none */
+    double solve_scale;         /* nonzero: solves return (1 + solve_scale)^-1 H^-1 b, a factor
+                                   so inexact that every step contracts by solve_scale / (1 + ...) */
+    double ftol_seen;           /* nonzero: count the corrector's factorizations below this force */
+    int nfactor_below;
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -56,6 +61,12 @@ static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_in
 {
     dense *d = ctx;
     d->nfactor++;
+    if (d->ftol_seen > 0 && !want) {
+        double g[64], ss = 0;
+        d->g(x, l, g, d->p);
+        for (int i = 0; i < d->n; i++) ss += g[i] * g[i];
+        d->nfactor_below += sqrt(ss / d->n) < d->ftol_seen;
+    }
     d->H(x, l, d->Q, d->p);
     int info = LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', d->n, d->Q, d->n, d->w);
     if (info) return TP_ERR_NUMERIC;
@@ -75,7 +86,7 @@ static int d_solve(void *ctx, const double *b, double *y)
     for (int j = 0; j < n; j++) {
         double s = 0;
         for (int i = 0; i < n; i++) s += d->Q[i * n + j] * b[i];
-        t[j] = s / d->w[j];
+        t[j] = s / (d->w[j] * (1 + d->solve_scale));
     }
     for (int i = 0; i < n; i++) {
         double s = 0;
@@ -881,6 +892,54 @@ static void test_crossings_seen_by_the_corrector(void **s)
     assert_true(a.event_lam > 1.99 && a.event_lam < 2.07);
 }
 
+/* ---- the corrector below ftol keeps its factorization -----------------
+ * E = exp(x) - l x, the branch x = log l, H = l. The solves are off by a
+ * factor 2.5 (solve_scale 1.5), so every corrector step contracts the
+ * error by 0.3 - 0.45 whether its factorization is fresh or not: the
+ * chord rule (refactor unless the residual fell fourfold) would refactor
+ * at every iteration, also below ftol, where only a step below xtol is
+ * missing. There the factorization in place must stay
+ * ("cont.floor_chord"): no corrector factorization at a force below ftol,
+ * and every point on the branch to xtol (after a last step s below xtol
+ * at a contraction q <= 1/2 the error left is s q / (1 - q) <= s). */
+static double c_E(const double *x, double l, void *p) { return exp(x[0]) - l * x[0]; }
+static void c_g(const double *x, double l, double *g, void *p) { g[0] = exp(x[0]) - l; }
+static void c_gl(const double *x, double l, double *g, void *p) { g[0] = -1; }
+static double c_El(const double *x, double l, void *p) { return -x[0]; }
+static void c_H(const double *x, double l, double *H, void *p) { H[0] = exp(x[0]); }
+static void test_floor_keeps_the_factorization(void **s)
+{
+    dense d = { .n = 1, .E = c_E, .g = c_g, .gl = c_gl, .El = c_El, .H = c_H, .solve_scale = 1.5 };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ftol = 1e-6;
+    o.xtol = 1e-7; /* every step below ftol is within TP_FLOOR_CHORD xtol */
+    o.corr_maxit = 40;
+    o.corr_target = 30;
+    o.nev = 0;
+    d.ftol_seen = o.ftol;
+    const double x0[1] = { log(1.2) };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 1.2);
+    assert_non_null(c);
+    const long f0 = tp_counter_get("cont.floor_chord");
+    tp_cont_point pt;
+    tp_reason why;
+    int ev, npt = 0;
+    while (tp_cont_lambda(c) < 2.5 && npt < 200) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        assert_true(pt.res < o.ftol);
+        assert_true(fabs(tp_cont_x(c)[0] - log(pt.lam)) < o.xtol);
+        npt++;
+    }
+    const long kept = tp_counter_get("cont.floor_chord") - f0;
+    fprintf(stderr, "floor: %d points, %ld chord steps kept below ftol, %d corrector factorizations below it\n", npt,
+            kept, d.nfactor_below);
+    assert_true(npt > 3 && kept >= npt);
+    assert_int_equal(d.nfactor_below, 0);
+    tp_cont_free(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -897,6 +956,7 @@ int main(void)
         cmocka_unit_test(test_failed_step_memory),
         cmocka_unit_test(test_soft_mode_converged_iterate),
         cmocka_unit_test(test_crossings_seen_by_the_corrector),
+        cmocka_unit_test(test_floor_keeps_the_factorization),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -133,6 +133,14 @@ static int keep_best(tp_cont *c, int flags, double *x, double *lam, double *res,
     return TP_OK;
 }
 
+/* Below ftol the chord steps go on from a step within this many xtol: at a
+ * contraction between 1/4 (below it the chord rule keeps the factorization
+ * anyway) and 1/2 (above it the corrector stops, stalled) they reach xtol
+ * in at most 7 iterations, 2 - 4 where the contraction is the round-off
+ * floor's; each costs a gradient and two solves, a factorization 20 - 60
+ * solves at 113k vertices. */
+#define TP_FLOOR_CHORD 100.0
+
 /* Corrector from the predictor (xp, lp) = (x0 + s tx0, l0 + s tl0) on the
  * hyperplane orthogonal to (tx0, tl0). On success x, *lam hold the
  * corrected point, *iters the iterations; returns TP_OK and sets *ok. */
@@ -200,9 +208,19 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
          * described, or from the previous iteration) while the residual
          * falls at least fourfold per iteration; refactor at the iterate
          * otherwise. The residual is always the exact one, so the corrector
-         * converges to the same point, only with fewer factorizations. */
+         * converges to the same point, only with fewer factorizations.
+         * Below ftol, with the last step within TP_FLOOR_CHORD xtol, the
+         * factorization in place stays whatever the residual does: all that
+         * is left is a step below xtol, and a residual near its round-off
+         * floor falls slowly with any factorization (at 113k vertices every
+         * fundamental point refactored at a force of 1.4e-14, ftol 1e-9,
+         * after a step of 1.1e-9: one factorization in two of its
+         * corrector's). Counted "cont.floor_chord". */
         tp_factor_info fi = { 0 };
-        if ((it == 0 && fresh) || undone == 1 || (it > 0 && r > 0.25 * r_before)) {
+        const int slow = it > 0 && r > 0.25 * r_before;
+        const int near = r < c->o.ftol && step < TP_FLOOR_CHORD * c->o.xtol;
+        if (slow && near) tp_count("cont.floor_chord", 1);
+        if ((it == 0 && fresh) || undone == 1 || (slow && !near)) {
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
             tp_count("cont.corrector_factor", 1);
             c->corr_neg = fi.neg;

@@ -31,7 +31,9 @@
  * 1.1 per easy step taken at it (arclength.c grow_capped; without it the
  * growth by 1.5 retried the failed size two points later, every time).
  * The corrector is a chord method: it reuses the last
- * factorization while the residual falls fourfold per iteration.
+ * factorization while the residual falls fourfold per iteration, and
+ * below ftol while its last step is within 100 xtol (a residual at its
+ * round-off floor falls slowly with any factorization).
  *
  * Convergence: the RMS force below ftol and the last step below xtol, or a
  * force below ftol that no longer falls: the round-off floor, where the
