@@ -1061,6 +1061,75 @@ static int cmd_iteration(const opts *o)
     return 0;
 }
 
+/* ---- the bordered system solved whole --------------------------------------- */
+
+/* tp_hess_bordered_solve (UMFPACK LU of the extended matrix) at the
+ * unloaded reference state: first on a fresh H, before any factorization,
+ * where the LU takes UMFPACK's own order, then after the LL^T's analysis,
+ * where it takes that order (bordered.c). Each timed against the bare
+ * LL^T; the LU's nonzeros from the counter "bordered.lu_nnz", the peak RSS
+ * after each. */
+static int bordered_once(scene *s, const double *col, const double *row, const double *rhs, double *y, double *t,
+                         long *lu_nnz)
+{
+    const long c0 = tp_counter_get("bordered.lu_nnz");
+    double yl, t0 = tp_wtime();
+    int rc = tp_hess_bordered_solve(s->H, 0.0, col, row, 1.0, rhs, 0.5, y, &yl);
+    *t = tp_wtime() - t0;
+    *lu_nnz = tp_counter_get("bordered.lu_nnz") - c0;
+    return rc;
+}
+
+static int cmd_bordered(const opts *o)
+{
+    cJSON *out = line_new("bordered");
+    scene s;
+    int rc = scene_create(&s, o);
+    const int n = rc ? 0 : 3 * s.m->nv;
+    double *col = rc ? NULL : tp_malloc(sizeof(double) * (size_t)n), *row = rc ? NULL : tp_malloc(sizeof(double) * (size_t)n);
+    double *rhs = rc ? NULL : tp_malloc(sizeof(double) * (size_t)n), *y = rc ? NULL : tp_malloc(sizeof(double) * (size_t)n);
+    if (!rc && (!col || !row || !rhs || !y)) rc = TP_ERR_NOMEM;
+    double t_own = NAN, t_given[MAXREP], t_llt[MAXREP];
+    long nnz_own = 0, nnz_given = 0, rss_own = 0;
+    if (!rc) {
+        rand_vec(col, n, 1.0);
+        for (int i = 0; i < n; i++) row[i] = col[(i + 7) % n];
+        rand_vec(rhs, n, 1e-6);
+        tp_model_params_of(s.M)->p = 0;
+        rc = tp_model_hessian(s.M, s.x, s.H);
+    }
+    if (!rc) rc = bordered_once(&s, col, row, rhs, y, &t_own, &nnz_own);
+    rss_own = maxrss_kb();
+    tp_factor_info fi;
+    if (!rc) rc = tp_hess_factor(s.H, 0.0, TP_FACTOR_LLT, &fi); /* the analysis */
+    for (int r = 0; r < o->reps && !rc; r++) {
+        double t0 = tp_wtime();
+        rc = tp_hess_factor(s.H, 0.0, TP_FACTOR_LLT, &fi);
+        t_llt[r] = tp_wtime() - t0;
+        if (!rc) rc = bordered_once(&s, col, row, rhs, y, &t_given[r], &nnz_given);
+    }
+    free(col); free(row); free(rhs); free(y);
+    if (rc) { scene_free(&s); return line_error(out, rc); }
+    const double tl = median(t_llt, o->reps), tg = median(t_given, o->reps);
+    mesh_json(out, &s);
+    cJSON_AddNumberToObject(out, "reps", o->reps);
+    jnum(out, "llt_s", tl);
+    jnum(out, "own_order_s", t_own);
+    jnum(out, "given_order_s", tg);
+    cJSON_AddNumberToObject(out, "nnzL", (double)tp_counter_get("hess.nnzL"));
+    cJSON_AddNumberToObject(out, "own_order_lu_nnz", (double)nnz_own);
+    cJSON_AddNumberToObject(out, "given_order_lu_nnz", (double)nnz_given);
+    cJSON_AddNumberToObject(out, "maxrss_kb_after_own", (double)rss_own);
+    cJSON_AddNumberToObject(out, "maxrss_kb_after_given", (double)maxrss_kb());
+    fprintf(stderr, "bordered N=%d: LL^T %.3f s, nnz(L) %ld; LU with UMFPACK's order %.3f s (%.2f LL^T), nnz(L+U) %ld, "
+            "peak %ld MB; with the LL^T's order %.3f s (%.2f LL^T), nnz(L+U) %ld, peak %ld MB\n", s.m->nv, tl,
+            tp_counter_get("hess.nnzL"), t_own, t_own / tl, nnz_own, rss_own / 1024, tg, tg / tl, nnz_given,
+            maxrss_kb() / 1024);
+    scene_free(&s);
+    line_print(out);
+    return 0;
+}
+
 /* ---- eigs --------------------------------------------------------------------- */
 
 static int cmd_eigs(const opts *o)
@@ -1480,6 +1549,7 @@ static void usage(void)
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
             "       bench relax N [--theta 1]\n"
+            "       bench bordered N [--reps 3]\n"
             "       common: [--p 0.025] [--steps 2] [--L0 12] [-v]\n");
 }
 
@@ -1533,6 +1603,7 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "eigs")) return cmd_eigs(&o);
     if (!strcmp(cmd, "threads")) return cmd_threads(&o);
     if (!strcmp(cmd, "relax")) return cmd_relax(&o);
+    if (!strcmp(cmd, "bordered")) return cmd_bordered(&o);
     if (!strcmp(cmd, "scaling-one")) return cmd_scaling_one(&o);
     if (!strcmp(cmd, "scaling")) {
         char self[4096];

@@ -16,7 +16,7 @@
 #include <unistd.h>
 
 #include "core/core.h"
-#include "linalg/linalg.h"
+#include "linalg/hess_impl.h"
 #include "mesh/mesh.h"
 
 #define ROWS 3
@@ -623,7 +623,8 @@ static void test_failures(void **state)
  * once with H regular, once with H + shift I exactly singular (shift = minus
  * an eigenvalue: the case of a fold), where the bordered matrix is regular.
  * Both agree to the conditioning of the bordered matrix (cond < 1e4 here):
- * 1e-9 relative. */
+ * 1e-9 relative. Each twice: with UMFPACK's own order, then, once the LL^T
+ * is analysed, with its order and the symmetric strategy. */
 static void test_bordered_solve(void **state)
 {
     (void)state;
@@ -643,8 +644,13 @@ static void test_bordered_solve(void **state)
     random_vec(row, N, 47);
     random_vec(rhs, N, 49);
     const double shifts[2] = { 0.1, -w[2] };
-    for (int t = 0; t < 2; t++) {
-        double *F = dense_free(H, nv, shifts[t], lr, 1);
+    for (int t = 0; t < 4; t++) {
+        if (t == 2) { /* the LL^T analysed: the LU takes its order (bordered.c) */
+            tp_factor_info fi;
+            assert_int_equal(tp_hess_factor(H, 0.1, TP_FACTOR_LLT, &fi), TP_OK);
+            assert_true(H->L && H->L->Perm);
+        }
+        double *F = dense_free(H, nv, shifts[t % 2], lr, 1);
         int m = n + 1, fv = tp_hess_fixed_vertex(H), *map = malloc(sizeof(int) * n);
         for (int v = 0, k = 0; v < nv; v++)
             if (v != fv)
@@ -661,7 +667,7 @@ static void test_bordered_solve(void **state)
         lapack_int *ipiv = malloc(sizeof *ipiv * (size_t)m);
         assert_int_equal(LAPACKE_dgesv(LAPACK_ROW_MAJOR, m, 1, B, m, ipiv, r, 1), 0);
         double xl;
-        assert_int_equal(tp_hess_bordered_solve(H, shifts[t], col, row, 0.3, rhs, 0.7, x, &xl), TP_OK);
+        assert_int_equal(tp_hess_bordered_solve(H, shifts[t % 2], col, row, 0.3, rhs, 0.7, x, &xl), TP_OK);
         double scale = fabs(r[n]);
         for (int i = 0; i < n; i++) scale = fmax(scale, fabs(r[i]));
         for (int i = 0; i < n; i++) assert_close(x[map[i]], r[i], 1e-9 * scale);

@@ -16,15 +16,24 @@
  * stay exact. UMFPACK (unsymmetric LU with partial pivoting and its default
  * iterative refinement) needs neither definiteness nor a nonsingular A.
  *
+ * Order and memory. The LU is given the LL^T's fill-reducing order
+ * (CHOLMOD's METIS Perm of A, the same free coordinates) with the border's
+ * r + 1 rows last, and UMFPACK's symmetric strategy, which takes diagonal
+ * pivots where they pass its threshold: the fill is then about twice the
+ * LL^T's (L and U), where UMFPACK's own order (AMD on this pattern) made
+ * the 113k run's peak memory 5.8 GB against 1.9 GB without it (bench
+ * item 20). The triplets are freed before the LU.
+ *
  * Cost: one symbolic and one numeric LU per call, several times a CHOLMOD
  * factorization; the continuation calls this only where bordering fails
- * (counted "bordered.solves", timed "linalg.bordered").
+ * (counted "bordered.solves", the LU's nonzeros "bordered.lu_nnz", timed
+ * "linalg.bordered").
  *
  * Failure modes: TP_ERR_NOMEM; a singular extended matrix or any UMFPACK
  * error: TP_ERR_NUMERIC naming the UMFPACK status; non-finite input or
  * output: TP_ERR_NUMERIC. The fixed vertex's entries of x are set to 0.
  */
-#include "linalg/linalg.h"
+#include "linalg/hess_impl.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -68,6 +77,7 @@ int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, co
     double *Ax = tp_malloc(sizeof *Ax * (size_t)t.cap);
     double *b = tp_calloc((size_t)m, sizeof *b), *sol = tp_calloc((size_t)m, sizeof *sol);
     void *sym = NULL, *num = NULL;
+    SuiteSparse_long *qinit = NULL;
     int rc = TP_OK;
     if (!t.i || !t.j || !t.x || !Ap || !Ai || !Ax || !b || !sol) { rc = TP_ERR_NOMEM; goto out; }
     for (int q = 0; q < nb; q++) {
@@ -117,8 +127,20 @@ int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, co
     double control[UMFPACK_CONTROL], info[UMFPACK_INFO];
     umfpack_dl_defaults(control);
     SuiteSparse_long st = umfpack_dl_triplet_to_col(m, m, t.n, t.i, t.j, t.x, Ap, Ai, Ax, NULL);
-    if (st == UMFPACK_OK) st = umfpack_dl_symbolic(m, m, Ap, Ai, Ax, &sym, control, info);
+    free(t.i); free(t.j); free(t.x);
+    t.i = t.j = NULL;
+    t.x = NULL;
+    const SuiteSparse_long *perm = H->L && H->L->Perm && (long)H->L->n == (long)n ? H->L->Perm : NULL;
+    if (perm && !(qinit = tp_malloc(sizeof *qinit * (size_t)m))) { rc = TP_ERR_NOMEM; goto out; }
+    if (perm) {
+        for (long k = 0; k < n; k++) qinit[k] = perm[k];
+        for (long k = n; k < m; k++) qinit[k] = k;
+        control[UMFPACK_STRATEGY] = UMFPACK_STRATEGY_SYMMETRIC;
+        control[UMFPACK_ORDERING] = UMFPACK_ORDERING_GIVEN;
+    }
+    if (st == UMFPACK_OK) st = umfpack_dl_qsymbolic(m, m, Ap, Ai, Ax, qinit, &sym, control, info);
     if (st == UMFPACK_OK) st = umfpack_dl_numeric(Ap, Ai, Ax, sym, &num, control, info);
+    if (st == UMFPACK_OK) tp_count("bordered.lu_nnz", (long)(info[UMFPACK_LNZ] + info[UMFPACK_UNZ]));
     if (st == UMFPACK_OK) st = umfpack_dl_solve(UMFPACK_A, Ap, Ai, Ax, sol, b, num, control, info);
     if (st != UMFPACK_OK) {
         tp_error_set(st == UMFPACK_ERROR_out_of_memory ? TP_ERR_NOMEM : TP_ERR_NUMERIC,
@@ -141,7 +163,7 @@ int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, co
 out:
     if (num) umfpack_dl_free_numeric(&num);
     if (sym) umfpack_dl_free_symbolic(&sym);
-    free(t.i); free(t.j); free(t.x); free(Ap); free(Ai); free(Ax); free(b); free(sol);
+    free(t.i); free(t.j); free(t.x); free(Ap); free(Ai); free(Ax); free(b); free(sol); free(qinit);
     tp_count("bordered.solves", 1);
     tp_time_add("linalg.bordered", tp_wtime() - t0);
     return rc;
