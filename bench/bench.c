@@ -129,6 +129,7 @@ typedef struct opts {
     int nsizes;
     long max_n;
     int simplicial;      /* iteration: time CHOLMOD's simplicial LDL^T too (minutes at 1e5) */
+    int given_only;      /* bordered: the LL^T's order alone (its peak RSS is then its own) */
     int reference_state; /* time at x0, p = 0, instead of the pressurized equilibrium;
                             -1: the subcommand's default (scaling: yes, iteration: no) */
     int verbose;
@@ -1068,7 +1069,8 @@ static int cmd_iteration(const opts *o)
  * where the LU takes UMFPACK's own order, then after the LL^T's analysis,
  * where it takes that order (bordered.c). Each timed against the bare
  * LL^T; the LU's nonzeros from the counter "bordered.lu_nnz", the peak RSS
- * after each. */
+ * after each (a peak is monotone: --given-only skips the first, so that the
+ * second is the given order's own). */
 static int bordered_once(scene *s, const double *col, const double *row, const double *rhs, double *y, double *t,
                          long *lu_nnz)
 {
@@ -1098,8 +1100,8 @@ static int cmd_bordered(const opts *o)
         tp_model_params_of(s.M)->p = 0;
         rc = tp_model_hessian(s.M, s.x, s.H);
     }
-    if (!rc) rc = bordered_once(&s, col, row, rhs, y, &t_own, &nnz_own);
-    rss_own = maxrss_kb();
+    if (!rc && !o->given_only) rc = bordered_once(&s, col, row, rhs, y, &t_own, &nnz_own);
+    rss_own = o->given_only ? 0 : maxrss_kb();
     tp_factor_info fi;
     if (!rc) rc = tp_hess_factor(s.H, 0.0, TP_FACTOR_LLT, &fi); /* the analysis */
     for (int r = 0; r < o->reps && !rc; r++) {
@@ -1114,12 +1116,12 @@ static int cmd_bordered(const opts *o)
     mesh_json(out, &s);
     cJSON_AddNumberToObject(out, "reps", o->reps);
     jnum(out, "llt_s", tl);
-    jnum(out, "own_order_s", t_own);
+    if (!o->given_only) jnum(out, "own_order_s", t_own);
     jnum(out, "given_order_s", tg);
     cJSON_AddNumberToObject(out, "nnzL", (double)tp_counter_get("hess.nnzL"));
-    cJSON_AddNumberToObject(out, "own_order_lu_nnz", (double)nnz_own);
+    if (!o->given_only) cJSON_AddNumberToObject(out, "own_order_lu_nnz", (double)nnz_own);
     cJSON_AddNumberToObject(out, "given_order_lu_nnz", (double)nnz_given);
-    cJSON_AddNumberToObject(out, "maxrss_kb_after_own", (double)rss_own);
+    if (!o->given_only) cJSON_AddNumberToObject(out, "maxrss_kb_after_own", (double)rss_own);
     cJSON_AddNumberToObject(out, "maxrss_kb_after_given", (double)maxrss_kb());
     fprintf(stderr, "bordered N=%d: LL^T %.3f s, nnz(L) %ld; LU with UMFPACK's order %.3f s (%.2f LL^T), nnz(L+U) %ld, "
             "peak %ld MB; with the LL^T's order %.3f s (%.2f LL^T), nnz(L+U) %ld, peak %ld MB\n", s.m->nv, tl,
@@ -1549,7 +1551,7 @@ static void usage(void)
             "       bench scaling [--max N] [--sizes 5000,10000,...] [--reps 3] [--state reference|pressurized]\n"
             "       bench threads N [--reps 5] [--theta 1]\n"
             "       bench relax N [--theta 1]\n"
-            "       bench bordered N [--reps 3]\n"
+            "       bench bordered N [--reps 3] [--given-only]\n"
             "       common: [--p 0.025] [--steps 2] [--L0 12] [-v]\n");
 }
 
@@ -1567,6 +1569,7 @@ int main(int argc, char **argv)
         int ok = 1;
         if (!strcmp(k, "-v")) { o.verbose = 1; continue; }
         if (!strcmp(k, "--simplicial")) { o.simplicial = 1; continue; }
+        if (!strcmp(k, "--given-only")) { o.given_only = 1; continue; }
         if (!v) ok = 0;
         else if (!strcmp(k, "--reps")) o.reps = atoi(v);
         else if (!strcmp(k, "--theta")) o.theta_deg = atof(v);

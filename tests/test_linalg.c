@@ -624,7 +624,9 @@ static void test_failures(void **state)
  * an eigenvalue: the case of a fold), where the bordered matrix is regular.
  * Both agree to the conditioning of the bordered matrix (cond < 1e4 here):
  * 1e-9 relative. Each twice: with UMFPACK's own order, then, once the LL^T
- * is analysed, with its order and the symmetric strategy. */
+ * is analysed, with its order and the symmetric strategy; the last
+ * factorization's values (an LL^T's, then an LDL^T's), released during the
+ * LU, come back the same bit for bit. */
 static void test_bordered_solve(void **state)
 {
     (void)state;
@@ -644,11 +646,11 @@ static void test_bordered_solve(void **state)
     random_vec(row, N, 47);
     random_vec(rhs, N, 49);
     const double shifts[2] = { 0.1, -w[2] };
-    for (int t = 0; t < 4; t++) {
-        if (t == 2) { /* the LL^T analysed: the LU takes its order (bordered.c) */
+    for (int t = 0; t < 6; t++) {
+        if (t == 2 || t == 4) { /* the LL^T analysed: the LU takes its order (bordered.c); then MUMPS's LDL^T */
             tp_factor_info fi;
-            assert_int_equal(tp_hess_factor(H, 0.1, TP_FACTOR_LLT, &fi), TP_OK);
-            assert_true(H->L && H->L->Perm);
+            assert_int_equal(tp_hess_factor(H, 0.1, t == 2 ? TP_FACTOR_LLT : TP_FACTOR_LDLT, &fi), TP_OK);
+            assert_true(H->L && H->L->Perm && H->mode == (t == 2 ? TP_FACTOR_LLT : TP_FACTOR_LDLT));
         }
         double *F = dense_free(H, nv, shifts[t % 2], lr, 1);
         int m = n + 1, fv = tp_hess_fixed_vertex(H), *map = malloc(sizeof(int) * n);
@@ -666,8 +668,15 @@ static void test_bordered_solve(void **state)
         r[n] = 0.7;
         lapack_int *ipiv = malloc(sizeof *ipiv * (size_t)m);
         assert_int_equal(LAPACKE_dgesv(LAPACK_ROW_MAJOR, m, 1, B, m, ipiv, r, 1), 0);
-        double xl;
+        double xl, y0[3 * ROWS * COLS], y1[3 * ROWS * COLS];
+        const long s0 = tp_counter_get("hess.suspended");
+        if (t >= 2) assert_int_equal(tp_hess_solve(H, rhs, y0), TP_OK);
         assert_int_equal(tp_hess_bordered_solve(H, shifts[t % 2], col, row, 0.3, rhs, 0.7, x, &xl), TP_OK);
+        if (t >= 2) { /* the LL^T released during the LU and refactored: the same solves, bit for bit */
+            assert_int_equal(tp_counter_get("hess.suspended"), s0 + 1);
+            assert_int_equal(tp_hess_solve(H, rhs, y1), TP_OK);
+            assert_memory_equal(y0, y1, sizeof(double) * N);
+        }
         double scale = fabs(r[n]);
         for (int i = 0; i < n; i++) scale = fmax(scale, fabs(r[i]));
         for (int i = 0; i < n; i++) assert_close(x[map[i]], r[i], 1e-9 * scale);

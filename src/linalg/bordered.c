@@ -22,7 +22,11 @@
  * pivots where they pass its threshold: the fill is then about twice the
  * LL^T's (L and U), where UMFPACK's own order (AMD on this pattern) made
  * the 113k run's peak memory 5.8 GB against 1.9 GB without it (bench
- * item 20). The triplets are freed before the LU.
+ * item 20). The triplets are freed before the LU, and the last
+ * factorization's values (the LL^T's, 8 bytes per entry of L: 1 GB at 113k;
+ * or MUMPS's LDL^T) are released during it and refactored from the same A
+ * after it (factor.c tph_factor_suspend): one numeric factorization more
+ * per call, about a fifth of the LU.
  *
  * Cost: one symbolic and one numeric LU per call, several times a CHOLMOD
  * factorization; the continuation calls this only where bordering fails
@@ -59,14 +63,14 @@ static void put(triplets *t, long i, long j, double v)
     t->n++;
 }
 
-int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, const double *row, double d,
+int tp_hess_bordered_solve(tp_hess *H, double shift, const double *col, const double *row, double d,
                            const double *rhs, double rhs_l, double *x, double *xl)
 {
     const double t0 = tp_wtime();
     const int n = tp_hess_n(H), nv = n / 3 + 1, fv = tp_hess_fixed_vertex(H), nb = tp_hess_nblocks(H);
     const int r = tp_hess_rank(H);
     const long m = n + r + 1;
-    const double *blk = tp_hess_blocks((tp_hess *)H);
+    const double *blk = tp_hess_blocks(H);
     triplets t = { 0 };
     t.cap = 18L * nb + (long)n + 2L * (3L * nv) * r + r + 2L * 3 * nv + 1;
     t.i = tp_malloc(sizeof *t.i * (size_t)t.cap);
@@ -78,6 +82,7 @@ int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, co
     double *b = tp_calloc((size_t)m, sizeof *b), *sol = tp_calloc((size_t)m, sizeof *sol);
     void *sym = NULL, *num = NULL;
     SuiteSparse_long *qinit = NULL;
+    int suspended = 0;
     int rc = TP_OK;
     if (!t.i || !t.j || !t.x || !Ap || !Ai || !Ax || !b || !sol) { rc = TP_ERR_NOMEM; goto out; }
     for (int q = 0; q < nb; q++) {
@@ -139,6 +144,7 @@ int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, co
         control[UMFPACK_ORDERING] = UMFPACK_ORDERING_GIVEN;
     }
     if (st == UMFPACK_OK) st = umfpack_dl_qsymbolic(m, m, Ap, Ai, Ax, qinit, &sym, control, info);
+    suspended = st == UMFPACK_OK && tph_factor_suspend(H);
     if (st == UMFPACK_OK) st = umfpack_dl_numeric(Ap, Ai, Ax, sym, &num, control, info);
     if (st == UMFPACK_OK) tp_count("bordered.lu_nnz", (long)(info[UMFPACK_LNZ] + info[UMFPACK_UNZ]));
     if (st == UMFPACK_OK) st = umfpack_dl_solve(UMFPACK_A, Ap, Ai, Ax, sol, b, num, control, info);
@@ -164,6 +170,10 @@ out:
     if (num) umfpack_dl_free_numeric(&num);
     if (sym) umfpack_dl_free_symbolic(&sym);
     free(t.i); free(t.j); free(t.x); free(Ap); free(Ai); free(Ax); free(b); free(sol); free(qinit);
+    if (suspended) {
+        int rr = tph_factor_resume(H);
+        if (!rc) rc = rr;
+    }
     tp_count("bordered.solves", 1);
     tp_time_add("linalg.bordered", tp_wtime() - t0);
     return rc;

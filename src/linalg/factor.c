@@ -462,6 +462,38 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
     return rc;
 }
 
+int tph_factor_suspend(tp_hess *H)
+{
+    cholmod_factor *L = H->L;
+    if (!H->usable) return 0;
+    if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN)
+        cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
+    else if (H->mode == TP_FACTOR_LDLT)
+        tph_ldl_release(H); /* MUMPS's instance ends; its factorization of the same A comes back */
+    else
+        return 0;
+    tp_count("hess.suspended", 1);
+    return 1;
+}
+
+int tph_factor_resume(tp_hess *H)
+{
+    fact_result res;
+    double t0 = tp_wtime();
+    /* the same A (its values as the last factorization filled them) */
+    int rc = H->mode == TP_FACTOR_LDLT ? ldlt_A(H, &res) : llt_A(H, &res);
+    tp_time_add("linalg.factor", tp_wtime() - t0);
+    if (!rc && !res.ok) {
+        tp_error_set(TP_ERR_INTERNAL, "hess: the factorization redone after a suspension failed (column %d)", res.minor);
+        rc = TP_ERR_INTERNAL;
+    }
+    if (rc) {
+        H->usable = 0;
+        H->mode = -1;
+    }
+    return rc;
+}
+
 int tp_hess_definite_at(const tp_hess *H, double shift)
 {
     return H->usable && H->posdef && H->mode == TP_FACTOR_LLT && H->shift == shift &&

@@ -97,6 +97,14 @@ static inline int tph_free_index(const tp_hess *H, int v) { return v - (v > H->f
  * data, deflated when A is nearly singular along U. */
 int tph_smw_setup(tp_hess *H, int *posS, int *zeroS);
 
+/* factor.c: where the last factorization is usable, release its numeric
+ * values (the LL^T's, or MUMPS's instance for the LDL^T; returns 1; the
+ * symbolic analysis, A's values, the lifts and the SMW data stay), else 0;
+ * resume refactors the same A into the same factor, bit for bit. For a
+ * large transient such as bordered.c's LU. */
+int tph_factor_suspend(tp_hess *H);
+int tph_factor_resume(tp_hess *H);
+
 /* ldlt.c: MUMPS's LDL^T of H->A as filled, in the order perm (CHOLMOD's
  * Perm of the LL^T, or NULL); *ok = 0: singular (no solve), else *neg =
  * neg(B). Release ends the instance (frees its factor); free ends it all. */

@@ -127,8 +127,10 @@ int tp_hess_write_mm(const tp_hess *H, const char *path);
  * ignored and x's set to 0) by sparse LU of the extended matrix with the
  * low-rank terms as extra rows and columns (bordered.c): correct where H
  * itself is singular, as at a fold. Uses the current blocks and low-rank
- * terms, not the last factorization (which it leaves in place). */
-int tp_hess_bordered_solve(const tp_hess *H, double shift, const double *col, const double *row, double d,
+ * terms, not the last factorization, which it leaves in place: its values
+ * are released during the LU and refactored after it, the same factor bit
+ * for bit. */
+int tp_hess_bordered_solve(tp_hess *H, double shift, const double *col, const double *row, double d,
                            const double *rhs, double rhs_l, double *x, double *xl);
 
 /* The k smallest eigenpairs of H (full matrix including low-rank terms) by
