@@ -626,7 +626,8 @@ static void test_failures(void **state)
  * 1e-9 relative. Each twice: with UMFPACK's own order, then, once the LL^T
  * is analysed, with its order and the symmetric strategy; the last
  * factorization's values (an LL^T's, then an LDL^T's), released during the
- * LU, come back the same bit for bit. */
+ * LU, come back the same bit for bit; a failed LL^T's are released for
+ * good. */
 static void test_bordered_solve(void **state)
 {
     (void)state;
@@ -646,12 +647,18 @@ static void test_bordered_solve(void **state)
     random_vec(row, N, 47);
     random_vec(rhs, N, 49);
     const double shifts[2] = { 0.1, -w[2] };
-    for (int t = 0; t < 6; t++) {
+    for (int t = 0; t < 8; t++) {
         if (t == 2 || t == 4) { /* the LL^T analysed: the LU takes its order (bordered.c); then MUMPS's LDL^T */
             tp_factor_info fi;
             assert_int_equal(tp_hess_factor(H, 0.1, t == 2 ? TP_FACTOR_LLT : TP_FACTOR_LDLT, &fi), TP_OK);
             assert_true(H->L && H->L->Perm && H->mode == (t == 2 ? TP_FACTOR_LLT : TP_FACTOR_LDLT));
         }
+        if (t == 6) { /* a failed LL^T in place (negative definite): its values go, nothing comes back */
+            tp_factor_info fi;
+            assert_int_equal(tp_hess_factor(H, -w[n - 1] - 1.0, TP_FACTOR_LLT_ONLY, &fi), TP_OK);
+            assert_false(fi.posdef);
+        }
+        const long rf0 = tp_counter_get("hess.released_failed");
         double *F = dense_free(H, nv, shifts[t % 2], lr, 1);
         int m = n + 1, fv = tp_hess_fixed_vertex(H), *map = malloc(sizeof(int) * n);
         for (int v = 0, k = 0; v < nv; v++)
@@ -670,9 +677,10 @@ static void test_bordered_solve(void **state)
         assert_int_equal(LAPACKE_dgesv(LAPACK_ROW_MAJOR, m, 1, B, m, ipiv, r, 1), 0);
         double xl, y0[3 * ROWS * COLS], y1[3 * ROWS * COLS];
         const long s0 = tp_counter_get("hess.suspended");
-        if (t >= 2) assert_int_equal(tp_hess_solve(H, rhs, y0), TP_OK);
+        if (t >= 2 && t < 6) assert_int_equal(tp_hess_solve(H, rhs, y0), TP_OK);
         assert_int_equal(tp_hess_bordered_solve(H, shifts[t % 2], col, row, 0.3, rhs, 0.7, x, &xl), TP_OK);
-        if (t >= 2) { /* the LL^T released during the LU and refactored: the same solves, bit for bit */
+        if (t >= 6) assert_int_equal(tp_counter_get("hess.released_failed"), rf0 + (t == 6));
+        if (t >= 2 && t < 6) { /* the LL^T released during the LU and refactored: the same solves, bit for bit */
             assert_int_equal(tp_counter_get("hess.suspended"), s0 + 1);
             assert_int_equal(tp_hess_solve(H, rhs, y1), TP_OK);
             assert_memory_equal(y0, y1, sizeof(double) * N);

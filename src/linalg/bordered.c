@@ -144,7 +144,7 @@ int tp_hess_bordered_solve(tp_hess *H, double shift, const double *col, const do
         control[UMFPACK_ORDERING] = UMFPACK_ORDERING_GIVEN;
     }
     if (st == UMFPACK_OK) st = umfpack_dl_qsymbolic(m, m, Ap, Ai, Ax, qinit, &sym, control, info);
-    suspended = st == UMFPACK_OK && tph_factor_suspend(H);
+    suspended = st == UMFPACK_OK ? tph_factor_suspend(H) : 0;
     if (st == UMFPACK_OK) st = umfpack_dl_numeric(Ap, Ai, Ax, sym, &num, control, info);
     if (st == UMFPACK_OK) tp_count("bordered.lu_nnz", (long)(info[UMFPACK_LNZ] + info[UMFPACK_UNZ]));
     if (st == UMFPACK_OK) st = umfpack_dl_solve(UMFPACK_A, Ap, Ai, Ax, sol, b, num, control, info);
@@ -170,7 +170,7 @@ out:
     if (num) umfpack_dl_free_numeric(&num);
     if (sym) umfpack_dl_free_symbolic(&sym);
     free(t.i); free(t.j); free(t.x); free(Ap); free(Ai); free(Ax); free(b); free(sol); free(qinit);
-    if (suspended) {
+    if (suspended == 1) {
         int rr = tph_factor_resume(H);
         if (!rc) rc = rr;
     }

@@ -465,7 +465,18 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 int tph_factor_suspend(tp_hess *H)
 {
     cholmod_factor *L = H->L;
-    if (!H->usable) return 0;
+    /* A completed LL^T, usable or not (a singular S leaves it unusable for
+     * solves but holding its values); an LDL^T, usable or not (a null pivot
+     * leaves MUMPS's instance and its factor in place: where bordering
+     * fails, bordered.c's usual case). */
+    if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN && (long)L->minor < (long)L->n) {
+        /* a failed LL^T (a probe's, or Newton's that stopped on an indefinite
+         * H, left in place for a chord corrector): unusable, its values
+         * serve nothing, so they go, with nothing to bring back */
+        cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
+        tp_count("hess.released_failed", 1);
+        return 2;
+    }
     if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN)
         cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
     else if (H->mode == TP_FACTOR_LDLT)
@@ -483,7 +494,7 @@ int tph_factor_resume(tp_hess *H)
     /* the same A (its values as the last factorization filled them) */
     int rc = H->mode == TP_FACTOR_LDLT ? ldlt_A(H, &res) : llt_A(H, &res);
     tp_time_add("linalg.factor", tp_wtime() - t0);
-    if (!rc && !res.ok) {
+    if (!rc && !res.ok && (H->mode == TP_FACTOR_LLT || H->usable)) { /* an LDL^T's null pivot comes back as it was */
         tp_error_set(TP_ERR_INTERNAL, "hess: the factorization redone after a suspension failed (column %d)", res.minor);
         rc = TP_ERR_INTERNAL;
     }
