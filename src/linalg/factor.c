@@ -464,27 +464,20 @@ int tp_hess_factor(tp_hess *H, double shift, int mode, tp_factor_info *info)
 
 int tph_factor_suspend(tp_hess *H)
 {
-    cholmod_factor *L = H->L;
-    /* A completed LL^T, usable or not (a singular S leaves it unusable for
-     * solves but holding its values); an LDL^T, usable or not (a null pivot
-     * leaves MUMPS's instance and its factor in place: where bordering
-     * fails, bordered.c's usual case). */
-    if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN && (long)L->minor < (long)L->n) {
-        /* a failed LL^T (a probe's, or Newton's that stopped on an indefinite
-         * H, left in place for a chord corrector): unusable, its values
-         * serve nothing, so they go, with nothing to bring back */
-        cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
-        tp_count("hess.released_failed", 1);
-        return 2;
-    }
-    if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN)
-        cholmod_l_change_factor(CHOLMOD_PATTERN, L->is_ll, L->is_super, 1, 1, L, &H->cc);
-    else if (H->mode == TP_FACTOR_LDLT)
-        tph_ldl_release(H); /* MUMPS's instance ends; its factorization of the same A comes back */
-    else
-        return 0;
-    tp_count("hess.suspended", 1);
-    return 1;
+    const cholmod_factor *L = H->L;
+    /* An LDL^T, usable or not (a null pivot leaves MUMPS's instance and its
+     * factor in place: where bordering fails, bordered.c's usual case); a
+     * completed LL^T, usable or not (a singular S leaves its values); a
+     * failed LL^T (a probe's, or Newton's that stopped on an indefinite H,
+     * left in place for a chord corrector), whose values serve nothing:
+     * released with nothing to bring back. */
+    int kind;
+    if (H->mode == TP_FACTOR_LDLT) kind = 1;
+    else if (H->mode == TP_FACTOR_LLT && L && L->xtype != CHOLMOD_PATTERN) kind = (long)L->minor < (long)L->n ? 2 : 1;
+    else return 0;
+    release_values(H, -1);
+    tp_count(kind == 1 ? "hess.suspended" : "hess.released_failed", 1);
+    return kind;
 }
 
 int tph_factor_resume(tp_hess *H)

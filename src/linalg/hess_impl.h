@@ -98,12 +98,11 @@ static inline int tph_free_index(const tp_hess *H, int v) { return v - (v > H->f
 int tph_smw_setup(tp_hess *H, int *posS, int *zeroS);
 
 /* factor.c: where the last factorization is a completed LL^T or an LDL^T
- * (usable or not), release its numeric values (CHOLMOD's, or
- * MUMPS's instance) and return 1; the symbolic analysis, A's values, the
- * lifts and the SMW data stay. A failed LL^T's values are released with
- * nothing to restore: 2. Else 0. After 1, resume refactors the same A into
- * the same factor, bit for bit. For a large transient such as bordered.c's
- * LU. */
+ * (usable or not), release its numeric values (CHOLMOD's, or MUMPS's
+ * instance) and return 1; the symbolic analysis, A's values, the lifts and
+ * the SMW data stay. A failed LL^T's values are released with nothing to
+ * restore: 2. Else 0. After 1, resume refactors the same A into the same
+ * factor, bit for bit. For a large transient such as bordered.c's LU. */
 int tph_factor_suspend(tp_hess *H);
 int tph_factor_resume(tp_hess *H);
 
