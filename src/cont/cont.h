@@ -95,9 +95,7 @@ typedef struct tp_cont_ops {
      * solved whole (H assembled at (x, lam), unshifted), valid where H is
      * singular. Optional (NULL: no fallback). The continuation uses it only
      * where bordering on H's factorization fails or is unreliable: a solve
-     * that fails (zero pivot) or is non-finite on a factorization made at
-     * the iterate (one made elsewhere that cannot solve is first redone
-     * there, "cont.refactor_unusable"), or a tangent whose lambda
+     * that fails (zero pivot) or is non-finite, or a tangent whose lambda
      * part falls below TP_NEAR_FOLD_TL (near a fold, arclength.c); counted
      * "cont.bordered_tangent", "cont.bordered_corrector". */
     int (*bsolve)(void *ctx, const double *x, double lam, const double *col, const double *row, double d,
