@@ -411,6 +411,20 @@ static void test_elastica_pitchfork(void **s)
     assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, INFINITY, 1e-3, xs2, &found2, &Es2), TP_OK);
     assert_int_equal(found2, TP_SWITCH_FOUND);
     assert_close(Es2, Es, 1e-12 * fabs(Es));
+    /* The pitchfork is symmetric (x -> -x; the mode is odd): the two signs'
+     * states are mirror images, and with ev->mirror_signs the + sign alone
+     * is relaxed, one try instead of two, for the same state up to the
+     * mirror and the same energy. */
+    double xs3[40], Es3;
+    int found3 = 0;
+    const long t0 = tp_counter_get("switch.tries");
+    e.mirror_signs = 1;
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, Eref, 1e-3, xs3, &found3, &Es3), TP_OK);
+    e.mirror_signs = 0;
+    assert_int_equal(found3, TP_SWITCH_FOUND);
+    assert_int_equal(tp_counter_get("switch.tries") - t0, 1);
+    assert_close(Es3, Es, 1e-12 * fabs(Es));
+    for (int i = 0; i < el.N; i++) assert_close(fabs(xs3[i]), fabs(xs[i]), 1e-9);
 
     /* Continue on the buckled branch: it is stable and obeys the same law. */
     tp_cont *c2 = tp_cont_create(&ops, &o, xs, e.lam + dP);

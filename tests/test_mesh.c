@@ -511,6 +511,65 @@ static void test_bad_options(void **state)
     tp_mesh_free(&m); /* NULL is fine */
 }
 
+/* The mirror z -> L0 - z (mirror.c): an involution onto the vertices whose
+ * reference positions are mirror images, mapping triangles to triangles;
+ * the reference state is at zero defect about the middle hoop; a field
+ * u_y odd in z - L0/2 has parity -1, one even in it +1; a mesh whose one
+ * vertex moved has no map. */
+static void test_z_mirror_map(void **state)
+{
+    for (int al = 0; al < 2; al++)
+        for (double e = 0.09; e < 0.5; e *= 1.37) {
+            tp_mesh *m = make(1.0, 3.0, e, 0, al);
+            int *mir = tp_mesh_mirror_map(m);
+            if (!mir) fail_msg("alignment %d, edge %g: %s", al, e, tp_error_msg());
+            int fv = -1;
+            for (int v = 0; v < m->nv; v++) {
+                assert_int_equal(mir[mir[v]], v);
+                const double *p = m->x0 + 3 * v, *q = m->x0 + 3 * mir[v];
+                assert_true(fabs(q[0] - p[0]) < 1e-12 && fabs(q[1] - p[1]) < 1e-12 && fabs(q[2] - (m->L0 - p[2])) < 1e-12);
+                if (mir[v] == v && fv < 0 && m->vert_lid[v] == 0) fv = v;
+            }
+            assert_true(fv >= 0); /* a vertex on the middle plane */
+            /* triangles map onto triangles (mirrored: orientation reversed) */
+            long long *key = malloc(sizeof(long long) * m->nt);
+            for (int t = 0; t < m->nt; t++) {
+                int a = m->tri[3 * t], b = m->tri[3 * t + 1], c = m->tri[3 * t + 2], tmp;
+                if (a > b) { tmp = a; a = b; b = tmp; }
+                if (b > c) { tmp = b; b = c; c = tmp; }
+                if (a > b) { tmp = a; a = b; b = tmp; }
+                key[t] = ((long long)a * m->nv + b) * m->nv + c;
+            }
+            qsort(key, m->nt, sizeof(long long), cmp_ll);
+            for (int t = 0; t < m->nt; t++) {
+                int a = mir[m->tri[3 * t]], b = mir[m->tri[3 * t + 1]], c = mir[m->tri[3 * t + 2]], tmp;
+                if (a > b) { tmp = a; a = b; b = tmp; }
+                if (b > c) { tmp = b; b = c; c = tmp; }
+                if (a > b) { tmp = a; a = b; b = tmp; }
+                long long k = ((long long)a * m->nv + b) * m->nv + c;
+                assert_non_null(bsearch(&k, key, m->nt, sizeof(long long), cmp_ll));
+            }
+            free(key);
+            assert_true(tp_mirror_defect(m, mir, m->x0, fv) < 1e-12);
+            double *u = calloc(3 * (size_t)m->nv, sizeof(double));
+            for (int v = 0; v < m->nv; v++) u[3 * v + 1] = m->x0[3 * v + 2] - 0.5 * m->L0;
+            assert_close(tp_mirror_parity(m, mir, u), -1, 1e-12);
+            for (int v = 0; v < m->nv; v++) {
+                const double d = m->x0[3 * v + 2] - 0.5 * m->L0;
+                u[3 * v + 1] = d * d;
+                u[3 * v + 2] = d; /* an axial stretch: even */
+            }
+            assert_close(tp_mirror_parity(m, mir, u), 1, 1e-12);
+            free(u);
+            free(mir);
+            m->x0[3 * (m->nv / 3)] += 1e-6 * e; /* one vertex off its mirror image */
+            assert_null(tp_mesh_mirror_map(m));
+            assert_int_equal(tp_error_code(), TP_ERR_INTERNAL);
+            tp_error_clear();
+            tp_mesh_free(&m);
+        }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -518,7 +577,7 @@ int main(void)
         cmocka_unit_test(test_circumferential), cmocka_unit_test(test_longitudinal),
         cmocka_unit_test(test_paper_sizes),     cmocka_unit_test(test_mirror_symmetry),
         cmocka_unit_test(test_external_mesh),   cmocka_unit_test(test_volume),
-        cmocka_unit_test(test_bad_options),
+        cmocka_unit_test(test_bad_options),     cmocka_unit_test(test_z_mirror_map),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -18,7 +18,9 @@
  * negative eigenvalue), lies lower in energy than the known branch at the
  * same lambda (E_ref, minus a round-off margin), and is farther than
  * min_dist from it (so it did not fall back onto the known branch). The
- * rejection reasons are counted ("switch.rejected_*") and logged.
+ * rejection reasons are counted ("switch.rejected_*") and logged. Where
+ * the caller knows the two signs to be mirror images (ev->mirror_signs:
+ * a symmetric state, an antisymmetric mode), the + sign alone.
  */
 #include "cont/cont_internal.h"
 
@@ -122,7 +124,9 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
     double mr = rmsn(ev->mode, n, ops->nnode);
     int rc = TP_OK;
     double bestE = INFINITY, runE = INFINITY;
-    for (int sgn = 1; sgn >= -1 && !rc; sgn -= 2) {
+    const int last = ev->mirror_signs ? 1 : -1;
+    if (ev->mirror_signs) tp_count("switch.mirror_one_sign", 1);
+    for (int sgn = 1; sgn >= last && !rc; sgn -= 2) {
         for (int i = 0; i < n; i++) x[i] = ev->x[i] + sgn * amp * ev->mode[i] / mr;
         if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
         int it;

@@ -146,6 +146,8 @@ typedef struct tp_event {
     int iterations;           /* test-function evaluations */
     double lam_bracket[2];
     int located;              /* the bracket narrowed to event_tol (else a corrector failure stopped it) */
+    int mirror_signs;         /* set by the caller: x +- a mode are images of each other under a symmetry
+                                 of the problem, so tp_cont_switch relaxes the + sign alone */
 } tp_event;
 
 typedef struct tp_cont tp_cont;
@@ -194,7 +196,9 @@ int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt);
  * accepting a state that is stable (no negative eigenvalue), has lower
  * energy than the known branch there (E_ref), and lies at RMS distance
  * (sqrt(|dx|^2 / nnode)) > min_dist from it (x_ref). Of the two signs the
- * lower-energy acceptable state wins. Returns TP_OK with *found =
+ * lower-energy acceptable state wins; with ev->mirror_signs the + sign
+ * alone is tried (the other's states are its mirror images, of the same
+ * energy; counted "switch.mirror_one_sign"). Returns TP_OK with *found =
  * TP_SWITCH_FOUND and x_out set. When neither sign gave such a state (the
  * reasons are logged) *found is TP_SWITCH_RUNAWAY if a candidate still ended
  * below E_ref and farther than min_dist, unconverged or unstable: x_out and

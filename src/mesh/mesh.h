@@ -71,6 +71,15 @@ void tp_mesh_quality_get(const tp_mesh *m, tp_mesh_quality *q);
  * generator and by readers of external meshes. Returns TP_OK or an error. */
 int tp_mesh_build_topology(tp_mesh *m);
 
+/* The mirror z -> L0 - z (mirror.c): the vertex map m(v) (nv, malloc'd;
+ * NULL with an error where the mesh lacks the symmetry); the RMS distance of
+ * x (3 nv) from its mirror image about the plane through the fixed vertex
+ * fv, in mean edges; the parity u.Mu / u.u of a displacement u (3 nv): +1
+ * symmetric, -1 antisymmetric. */
+int *tp_mesh_mirror_map(const tp_mesh *m);
+double tp_mirror_defect(const tp_mesh *m, const int *mir, const double *x, int fv);
+double tp_mirror_parity(const tp_mesh *m, const int *mir, const double *u);
+
 /* Enclosed volume of positions x (3 nv) over the mesh's triangles. */
 double tp_mesh_volume(const tp_mesh *m, const double *x);
 

@@ -84,6 +84,11 @@ typedef struct obs {
     int multi, folded;
 } obs;
 
+/* The switch relaxes one sign where the mode's parity is below -this and
+ * the state's mirror defect below TP_MIRROR_DEFECT times the perturbation. */
+#define TP_MIRROR_PARITY 0.99
+#define TP_MIRROR_DEFECT 1e-3
+
 typedef struct bend {
     tp_run *r;
     tube_ctx tc;
@@ -107,6 +112,7 @@ typedef struct bend {
     int profiles;      /* analysis.profiles: profiles/row_NNNN.csv per row */
     int fold_w;        /* tp_geom_opts.fold_window: rings per Seide-Weingarten wavelength, odd */
     long rows0;        /* rows branch.csv held before this process (resume) */
+    int *mirror;       /* the mesh's mirror map z -> L0 - z (mirror.c), NULL without the symmetry */
 } bend;
 
 /* kappa_thth of x into kth, about the medial axis b->prof holds for x:
@@ -616,6 +622,20 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
             if (noref) memcpy(xref, ev.x, sizeof(double) * n);
         }
         tp_time_add("events.switch_reference", tp_wtime() - t0);
+        /* A mirror-symmetric state and an antisymmetric mode: the two signs'
+         * states are mirror images (mirror.c), of the same energy; one is
+         * relaxed. "Symmetric" allows the state an asymmetry below
+         * TP_MIRROR_DEFECT of the perturbation (the soft phase mode of a
+         * wrinkled branch leaves its states 1e-5 - 1e-4 edges off). */
+        if (b->mirror) {
+            const double def = tp_mirror_defect(r->mesh, b->mirror, ev.x, tp_run_fixed_vertex(r));
+            const double par = tp_mirror_parity(r->mesh, b->mirror, ev.mode);
+            cJSON_AddNumberToObject(e, "mirror_defect_edges", def);
+            cJSON_AddNumberToObject(e, "mode_parity", par);
+            ev.mirror_signs = par < -TP_MIRROR_PARITY && def < TP_MIRROR_DEFECT * r->cs.switch_amp;
+            tp_log(1, "  switch: state %.2e edges from mirror-symmetric, mode parity %+.6f%s\n", def, par,
+                   ev.mirror_signs ? ": the signs are mirror images, one is relaxed" : "");
+        }
         int found = 0;
         double Es = 0;
         t0 = tp_wtime();
@@ -626,6 +646,7 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         if (rc) { tp_event_clear(&ev); return rc; }
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
         cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
+        cJSON_AddNumberToObject(sw, "signs_relaxed", ev.mirror_signs ? 1 : 2);
         cJSON_AddNumberToObject(sw, "theta_deg", (ev.lam + dl) / DEG);
         if (found == TP_SWITCH_RUNAWAY) {
             /* No stable state near the branch, but the relaxation ran
@@ -937,6 +958,11 @@ int tp_scene_bend(tp_run *r)
         b.step = ck.step;
         if (rc) goto out;
     }
+    if (!(b.mirror = tp_mesh_mirror_map(r->mesh))) {
+        if (tp_error_code() == TP_ERR_NOMEM) { rc = TP_ERR_NOMEM; goto out; }
+        tp_log(1, "tubepath: %s: every switch relaxes both signs\n", tp_error_msg());
+        tp_error_clear();
+    }
     b.prof = tp_geom_profile_create(r->mesh->nring);
     b.ws = tp_wrinkle_ws_create();
     b.isect = tp_isect_create(r->mesh);
@@ -1125,5 +1151,6 @@ out:
     free(b.kth);
     free(b.kref);
     free(b.axt);
+    free(b.mirror);
     return rc;
 }
