@@ -87,7 +87,7 @@ typedef struct obs {
 /* The switch relaxes one sign where the mode's parity is below -this and
  * the state's mirror defect below TP_MIRROR_DEFECT times the perturbation. */
 #define TP_MIRROR_PARITY 0.99
-#define TP_MIRROR_DEFECT 1e-3
+#define TP_MIRROR_DEFECT 0.02
 
 typedef struct bend {
     tp_run *r;
@@ -626,7 +626,9 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
          * states are mirror images (mirror.c), of the same energy; one is
          * relaxed. "Symmetric" allows the state an asymmetry below
          * TP_MIRROR_DEFECT of the perturbation (the soft phase mode of a
-         * wrinkled branch leaves its states 1e-5 - 1e-4 edges off). */
+         * wrinkled branch leaves its states 4e-5 - 1.2e-3 edges off, and
+         * at 1.2e-3, 1.2% of the perturbation, 113k's two candidates still
+         * relaxed to energies 1.5e-13 apart, docs/DECISIONS.md). */
         if (b->mirror) {
             const double def = tp_mirror_defect(r->mesh, b->mirror, ev.x, tp_run_fixed_vertex(r));
             const double par = tp_mirror_parity(r->mesh, b->mirror, ev.mode);
