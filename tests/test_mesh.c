@@ -531,25 +531,18 @@ static void test_z_mirror_map(void **state)
                 if (mir[v] == v && fv < 0 && m->vert_lid[v] == 0) fv = v;
             }
             assert_true(fv >= 0); /* a vertex on the middle plane */
-            /* triangles map onto triangles (mirrored: orientation reversed) */
-            long long *key = malloc(sizeof(long long) * m->nt);
+            /* triangles map onto triangles, orientation reversed (canon, cmp_tri
+             * as check_mirror uses them) */
+            int *ts = malloc((size_t)m->nt * 3 * sizeof *ts);
+            memcpy(ts, m->tri, (size_t)m->nt * 3 * sizeof *ts);
+            for (int t = 0; t < m->nt; t++) canon(ts + 3 * t);
+            qsort(ts, (size_t)m->nt, 3 * sizeof *ts, cmp_tri);
             for (int t = 0; t < m->nt; t++) {
-                int a = m->tri[3 * t], b = m->tri[3 * t + 1], c = m->tri[3 * t + 2], tmp;
-                if (a > b) { tmp = a; a = b; b = tmp; }
-                if (b > c) { tmp = b; b = c; c = tmp; }
-                if (a > b) { tmp = a; a = b; b = tmp; }
-                key[t] = ((long long)a * m->nv + b) * m->nv + c;
+                int im[3] = { mir[m->tri[3 * t]], mir[m->tri[3 * t + 2]], mir[m->tri[3 * t + 1]] };
+                canon(im);
+                assert_non_null(bsearch(im, ts, (size_t)m->nt, 3 * sizeof *ts, cmp_tri));
             }
-            qsort(key, m->nt, sizeof(long long), cmp_ll);
-            for (int t = 0; t < m->nt; t++) {
-                int a = mir[m->tri[3 * t]], b = mir[m->tri[3 * t + 1]], c = mir[m->tri[3 * t + 2]], tmp;
-                if (a > b) { tmp = a; a = b; b = tmp; }
-                if (b > c) { tmp = b; b = c; c = tmp; }
-                if (a > b) { tmp = a; a = b; b = tmp; }
-                long long k = ((long long)a * m->nv + b) * m->nv + c;
-                assert_non_null(bsearch(&k, key, m->nt, sizeof(long long), cmp_ll));
-            }
-            free(key);
+            free(ts);
             assert_true(tp_mirror_defect(m, mir, m->x0, fv) < 1e-12);
             double *u = calloc(3 * (size_t)m->nv, sizeof(double));
             for (int v = 0; v < m->nv; v++) u[3 * v + 1] = m->x0[3 * v + 2] - 0.5 * m->L0;
