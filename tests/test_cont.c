@@ -15,7 +15,10 @@
  *  - a corrector failing after an iterate met ftol returns that iterate;
  *  - several crossings seen in the corrector's factorization cut the step
  *    before the point's eigen-solve, with the same points and event;
- *  - below ftol the corrector keeps its factorization.
+ *  - below ftol the corrector keeps its factorization;
+ *  - with factorizations of H + s I, a crossing inside (-s, 0) is counted
+ *    from the eigenvalues: found, located, and a switched state with an
+ *    eigenvalue there rejected as unstable.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -36,6 +39,7 @@ typedef struct dense {
     void *p;
     double Q[64 * 64], w[64];   /* eigen-decomposition of the last H */
     double sigma;               /* eigs leaves H - sigma I factored, as shift-invert does */
+    double floor;               /* factorizations are of H + floor I, as the tube's (run.h) */
     double poison_lam;          /* nonzero: the gradient is NaN within 1e-6 relative of it */
     int nfactor;                /* factorizations so far */
     int neigs;                  /* eigen-solves so far */
@@ -70,6 +74,7 @@ static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_in
     d->H(x, l, d->Q, d->p);
     int info = LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', d->n, d->Q, d->n, d->w);
     if (info) return TP_ERR_NUMERIC;
+    for (int i = 0; i < d->n; i++) d->w[i] += d->floor;
     fi->neg = 0;
     for (int i = 0; i < d->n; i++) fi->neg += d->w[i] < 0;
     fi->posdef = fi->neg == 0;
@@ -103,10 +108,10 @@ static int d_eigs(void *ctx, const double *x, double l, int k, const double *war
     d_factor(ctx, x, l, 1, &fi);
     if (k > d->n) k = d->n;
     for (int j = 0; j < k; j++) {
-        ev[j] = d->w[j];
+        ev[j] = d->w[j] - d->floor;
         if (vec) for (int i = 0; i < d->n; i++) vec[(size_t)j * d->n + i] = d->Q[i * d->n + j];
     }
-    for (int j = 0; j < d->n; j++) d->w[j] -= d->sigma;
+    for (int j = 0; j < d->n; j++) d->w[j] -= d->sigma + d->floor;
     return k;
 }
 /* The bordered system solved whole, by dense LU with partial pivoting. */
@@ -954,6 +959,127 @@ static void test_floor_keeps_the_factorization(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a crossing inside the floor shift's blind band -----------------
+ * E = (x - l)^2/2 + (1 - x) y^2/2 + y^4/4 + (mu - y^2) z^2/2 + z^4/4, with
+ * every factorization of H + 0.02 I (the tube's floor shift, run.h, made
+ * large). On the branch x = l, y = z = 0 the eigenvalue 1 - l crosses zero
+ * at l = 1, a supercritical pitchfork (eliminating x: (1 - l) y^2/2 + y^4/8,
+ * so y^2 = 2 (l - 1)); the shifted inertia sees it only past l = 1.02. On
+ * the bifurcated branch z's eigenvalue mu - y^2 = mu - 2 (l - 1) falls
+ * below zero at l = 1 + mu/2 = 1.005 and below -0.02 only at 1.015. Counted
+ * from the eigenvalues (stability.c), the event is found at the first point
+ * past l = 1 and located there; the inertia alone finds it at the first
+ * point past 1.02 and locates it at 1.02. The switch just past the event
+ * accepts the bifurcated state where it is stable (dlam 0.004: mu - y^2 =
+ * 0.002) and rejects it as unstable where z's eigenvalue lies in the band
+ * (dlam 0.01: -0.01), though the inertia of H + 0.02 I calls it stable. */
+#define BAND_MU 0.01
+static double b_E(const double *x, double l, void *p)
+{
+    const double y = x[1], z = x[2];
+    return 0.5 * (x[0] - l) * (x[0] - l) + 0.5 * (1 - x[0]) * y * y + 0.25 * y * y * y * y +
+           0.5 * (BAND_MU - y * y) * z * z + 0.25 * z * z * z * z;
+}
+static void b_g(const double *x, double l, double *g, void *p)
+{
+    const double y = x[1], z = x[2];
+    g[0] = x[0] - l - 0.5 * y * y;
+    g[1] = (1 - x[0]) * y + y * y * y - y * z * z;
+    g[2] = (BAND_MU - y * y) * z + z * z * z;
+}
+static void b_gl(const double *x, double l, double *g, void *p) { g[0] = -1; g[1] = g[2] = 0; }
+static double b_El(const double *x, double l, void *p) { return -(x[0] - l); }
+static void b_H(const double *x, double l, double *H, void *p)
+{
+    const double y = x[1], z = x[2];
+    H[0] = 1;
+    H[1] = H[3] = -y;
+    H[2] = H[6] = 0;
+    H[4] = 1 - x[0] + 3 * y * y - z * z;
+    H[5] = H[7] = -2 * y * z;
+    H[8] = BAND_MU - y * y + 3 * z * z;
+}
+/* Traces from l = 0.95 to the first event; returns the continuation there
+ * and the last point before it (*l_before) and the event's point (*l_at). */
+static tp_cont *band_first_event(tp_cont_ops *ops, double *l_before, double *l_at)
+{
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.004;
+    o.ds_max = 0.006;
+    o.nev = 3;
+    o.ftol = 1e-12;
+    const double x0[3] = { 0.95, 0, 0 };
+    tp_cont *c = tp_cont_create(ops, &o, x0, 0.95);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev = TP_EVENT_NONE, steps = 0;
+    *l_before = 0.95;
+    while (ev == TP_EVENT_NONE && steps++ < 100) {
+        *l_before = tp_cont_lambda(c);
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why, TP_CONVERGED);
+    }
+    assert_int_equal(ev, TP_EVENT_BIFURCATION);
+    *l_at = pt.lam;
+    return c;
+}
+static void test_crossing_inside_the_floor_band(void **s)
+{
+    dense d = { .n = 3, .E = b_E, .g = b_g, .gl = b_gl, .El = b_El, .H = b_H, .floor = 0.02 };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ftol = 1e-9; /* the switch's Newton polish solves with H + 0.02 I: it contracts by 0.7 - 0.5 a step */
+    double lb, la;
+    const long n0 = tp_counter_get("cont.neg_from_eigs");
+    tp_cont *c = band_first_event(&ops, &lb, &la);
+    assert_true(lb < 1 && la > 1 && la < 1.02);
+    assert_true(tp_counter_get("cont.neg_from_eigs") > n0);
+    tp_event e;
+    assert_int_equal(tp_cont_locate(c, TP_EVENT_BIFURCATION, &e), TP_OK);
+    fprintf(stderr, "band: event between %.6f and %.6f, located at %.12f\n", lb, la, e.lam);
+    assert_true(e.located && fabs(e.lam - 1) < 1e-8);
+    assert_non_null(e.mode);
+    assert_true(fabs(e.mode[1]) > 0.999);
+    /* the switch: the state where it is stable, and the rejection where
+     * its eigenvalue lies in (-0.02, 0) */
+    const double amp = 0.08; /* y ~ 0.14: the bifurcated state at dlam 0.01 */
+    double xs[3], Es, xref[3];
+    for (int k = 0; k < 2; k++) {
+        const double dl = k == 0 ? 0.004 : 0.01, l = e.lam + dl;
+        xref[0] = l;
+        xref[1] = xref[2] = 0;
+        const long u0 = tp_counter_get("switch.rejected_unstable");
+        int found;
+        assert_int_equal(tp_cont_switch(&ops, &o, &e, dl, amp, NULL, xref, b_E(xref, l, NULL), 1e-3, xs, &found, &Es),
+                         TP_OK);
+        const long unstable = tp_counter_get("switch.rejected_unstable") - u0;
+        fprintf(stderr, "band: switch at dlam %.3f: found %d, y %.6f against %.6f, %ld rejected unstable\n", dl,
+                found, xs[1], sqrt(2 * (l - 1)), unstable);
+        if (k == 0) {
+            assert_int_equal(found, TP_SWITCH_FOUND);
+            assert_int_equal(unstable, 0);
+            /* to the force over the smallest eigenvalue: 1e-9 sqrt(3) / 0.008 */
+            assert_true(fabs(fabs(xs[1]) - sqrt(2 * (l - 1))) < 1e-6 && fabs(xs[2]) < 1e-6);
+        } else {
+            assert_int_equal(found, TP_SWITCH_RUNAWAY); /* lower and away, but a saddle */
+            assert_int_equal(unstable, 2);
+            assert_true(fabs(fabs(xs[1]) - sqrt(2 * (l - 1))) < 1e-6 && fabs(xs[2]) < 1e-6);
+        }
+    }
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+    /* the inertia alone (no eigenvalues): the crossing seen past 1.02 */
+    ops.eigs = NULL;
+    c = band_first_event(&ops, &lb, &la);
+    assert_true(lb < 1.02 && la > 1.02);
+    assert_int_equal(tp_cont_locate(c, TP_EVENT_BIFURCATION, &e), TP_OK);
+    fprintf(stderr, "band, inertia alone: event between %.6f and %.6f, located at %.9f\n", lb, la, e.lam);
+    assert_true(fabs(e.lam - 1.02) < 1e-6);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -971,6 +1097,7 @@ int main(void)
         cmocka_unit_test(test_soft_mode_converged_iterate),
         cmocka_unit_test(test_crossings_seen_by_the_corrector),
         cmocka_unit_test(test_floor_keeps_the_factorization),
+        cmocka_unit_test(test_crossing_inside_the_floor_band),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -305,36 +305,16 @@ const double *tp_cont_x(const tp_cont *c) { return c->x; }
 double tp_cont_lambda(const tp_cont *c) { return c->lam; }
 const tp_cont_point *tp_cont_current(const tp_cont *c) { return &c->cur; }
 
-/* Energy, torque, eigenvalues and inertia (factorization at the point).
- * The eigen-solver runs first: it factors H - sigma I (sigma below the
- * spectrum, lowered where needed), and its factorization must not be the
- * one left in place, because the tangent uses it: near a fold or a soft
- * mode, where the smallest eigenvalue is comparable to sigma, (H - sigma
- * I)^-1 g_l is a different vector from H^-1 g_l (at p_hat 0.026 the
- * tangent so computed turned 0.5 rad between points 1e-5 apart). The
- * factorization made last, of H with the floor shift, gives the inertia
- * and serves the tangent and the next chord corrector. Where the eigen-
- * solve's own factorization is that one (ops.factored: its shift is the
- * floor, and it is definite), it stands for it, one factorization saved. */
+/* Energy, torque, eigenvalues and the count of negative eigenvalues, with
+ * the factorization at the point left in place (stability.c). */
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
 {
-    pt->nevals = 0;
-    if (c->o.nev > 0 && c->ops.eigs) {
-        int k = c->o.nev > 16 ? 16 : c->o.nev;
-        int got = c->ops.eigs(c->ops.ctx, x, lam, k, NULL, pt->evals, NULL);
-        if (got < 0) return -got;
-        pt->nevals = got;
-        if (got < k) tp_count("cont.eigs_unconverged", 1);
-    }
-    tp_factor_info fi;
-    int rc = TP_OK;
-    if (!(pt->nevals > 0 && c->ops.factored && c->ops.factored(c->ops.ctx, &fi)))
-        rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi);
+    int k = c->o.nev > 16 ? 16 : c->o.nev;
+    int rc = tp_cont_count_negative(&c->ops, x, lam, k, pt->evals, NULL, &pt->nevals, &pt->neg);
     if (rc) return rc;
     pt->lam = lam;
     pt->E = c->ops.energy(c->ops.ctx, x, lam);
     pt->dEdl = c->ops.dE_dlam(c->ops.ctx, x, lam);
-    pt->neg = fi.neg;
     if (!isfinite(pt->E) || !isfinite(pt->dEdl)) {
         tp_error_set(TP_ERR_NUMERIC, "continuation: non-finite energy or dE/dlambda at lambda = %.10g", lam);
         return TP_ERR_NUMERIC;

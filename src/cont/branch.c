@@ -15,9 +15,9 @@
  * Switching: the two perturbed states x* +- amp phi are relaxed at
  * lam* + dlam (past the event, where the known branch is unstable) and
  * polished; a candidate is accepted only if it converged, is stable (no
- * negative eigenvalue), lies lower in energy than the known branch at the
- * same lambda (E_ref, minus a round-off margin), and is farther than
- * min_dist from it (so it did not fall back onto the known branch). The
+ * negative eigenvalue, counted as everywhere by tp_cont_count_negative),
+ * lies lower in energy than the known branch at the same lambda (E_ref,
+ * minus a round-off margin), and is farther than min_dist from it (so it did not fall back onto the known branch). The
  * rejection reasons are counted ("switch.rejected_*") and logged. Where
  * the caller knows the two signs to be mirror images (ev->mirror_signs:
  * a symmetric state, an antisymmetric mode), the + sign alone.
@@ -138,9 +138,10 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         double dist = rmsn(dx, n, ops->nnode);
         const double margin = isfinite(E_ref) ? 1e-12 * fabs(E_ref) : 0; /* E_ref = inf: no reference (a fold) */
         const int runaway = *found != TP_SWITCH_FOUND && E < E_ref - margin && dist > min_dist && E < runE;
-        tp_factor_info fi = { .neg = 0 };
-        if (res < o->ftol && (rc = ops->factor(ops->ctx, x, lam, 1, &fi)) != TP_OK) break;
-        if (!(res < o->ftol) || fi.neg != 0) {
+        int neg = 0, nev = 0;
+        double ev1 = NAN;
+        if (res < o->ftol && (rc = tp_cont_count_negative(ops, x, lam, 1, &ev1, NULL, &nev, &neg)) != TP_OK) break;
+        if (!(res < o->ftol) || neg != 0) {
             if (runaway) {
                 runE = E;
                 memcpy(x_out, x, sizeof(double) * n);
@@ -152,9 +153,10 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
             tp_count("switch.rejected_unconverged", 1);
             tp_log(1, "  switch (%+d): Newton polish did not converge (rms force %.3e, energy %.6g below the "
                       "branch, distance %.3g)\n", sgn, res, E_ref - E, dist);
-        } else if (fi.neg != 0) {
+        } else if (neg != 0) {
             tp_count("switch.rejected_unstable", 1);
-            tp_log(1, "  switch (%+d): state has %d negative eigenvalues\n", sgn, fi.neg);
+            tp_log(1, "  switch (%+d): state has %d negative eigenvalues (lowest %.3e)\n", sgn, neg,
+                   nev > 0 ? ev1 : NAN);
         } else if (!(E < E_ref - margin)) {
             tp_count("switch.rejected_energy", 1);
             tp_log(1, "  switch (%+d): energy %.12g not below the known branch's %.12g\n", sgn, E, E_ref);

@@ -54,9 +54,10 @@
  * the corrector's.
  *
  * Events between two accepted points: a change in the number of negative
- * eigenvalues of H (inertia from the factorization) with tl of one sign is a
- * bifurcation; a sign change of tl is a fold (limit point) in lambda, which
- * also changes the inertia by one. Both are located by the Illinois variant
+ * eigenvalues of H (tp_cont_count_negative: the inertia, or more where the
+ * eigenvalues show more) with tl of one sign is a bifurcation; a sign
+ * change of tl is a fold (limit point) in lambda, which also changes the
+ * inertia by one. Both are located by the Illinois variant
  * of regula falsi on a test function along the arclength (for a
  * bifurcation the eigenvalue whose mode overlaps most the crossing mode at
  * the far end; tl for a fold), each evaluation being a corrector solve from
@@ -189,6 +190,19 @@ typedef struct tp_cont_state {
 } tp_cont_state;
 void tp_cont_snapshot(const tp_cont *c, tp_cont_state *s);
 int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt);
+
+/* The number of negative eigenvalues of H(x, lam) (*neg; -1 if the
+ * factorization gave no inertia): the factorization's inertia (of H + s I,
+ * blind to eigenvalues in (-s, 0)) or, where ops->eigs is set and k > 0, the
+ * number of the k smallest eigenvalues below zero where that is larger
+ * (counted "cont.neg_from_eigs"). The eigenvalues go to evals (k, *nevals
+ * converged; counted "cont.eigs_unconverged" when fewer than k), their
+ * vectors to evecs (k x n, may be NULL). Leaves ops->factor's factorization
+ * at (x, lam) in place. Every stability decision (a branch's points, the
+ * switch's candidates and reference, the tube's relaxation) counts this
+ * way (stability.c). */
+int tp_cont_count_negative(const tp_cont_ops *ops, const double *x, double lam, int k, double *evals,
+                           double *evecs, int *nevals, int *neg);
 
 /* Branch switching at a located bifurcation: perturbs ev->x by +-amp along
  * ev->mode at lambda = ev->lam + dlam (just past the event), relaxes with

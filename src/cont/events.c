@@ -185,7 +185,9 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
         }
         if (!mid.ok) break;
-        if (fabs(mid.f) < best || !ev->x) {
+        /* The sample nearest the crossing; with f a sign (no eigenvalues)
+         * the latest, each lying inside the bracket left by the last. */
+        if (fabs(mid.f) < best || !ev->x || !continuous) {
             best = fabs(mid.f);
             memcpy(xb, x, sizeof(double) * n);
             ev->lam = mid.lam;

@@ -600,13 +600,14 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
                 }
                 free(xp);
                 cJSON_AddNumberToObject(e, "reference_factorizations", (double)(tp_counter_get("hess.factor") - f0));
-                tp_factor_info fr = { .neg = -1 };
-                if (!rc && !noref) rc = b->ops.factor(b->ops.ctx, xref, ev.lam + dl, 1, &fr);
+                int fneg = -1, fnev;
+                double fev;
+                if (!rc && !noref) rc = tp_cont_count_negative(&b->ops, xref, ev.lam + dl, 1, &fev, NULL, &fnev, &fneg);
                 if (rc) { free(xref); tp_event_clear(&ev); return rc; }
                 if (!noref) {
                     Eref = b->ops.energy(b->ops.ctx, xref, ev.lam + dl);
-                    cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fr.neg);
-                    if (fr.neg == 0) {
+                    cJSON_AddNumberToObject(e, "reference_negative_eigenvalues", fneg);
+                    if (fneg == 0) {
                         noref = "stable";
                         tp_run_warn(r, "event %d: the known branch at theta %.6f deg came out stable (Newton left "
                                        "it): the switch has no reference and takes any stable state, as at a fold",

@@ -218,10 +218,11 @@ int tp_tube_relax(void *ctx, double *x, double lam)
          * iterations, about 200 s, for an energy 9e-11 lower). An unstable
          * end goes on to shifted Newton, which descends off it. */
         tp_cont_ops ops = tp_tube_ops(t);
-        tp_factor_info fi;
+        int neg, got;
+        double ev = NAN;
         if (r->cs.relax_descent == TP_DESCENT_LBFGS && st.reason == TP_CONVERGED) {
-            if ((rc = ops.factor(t, x, lam, 1, &fi)) != TP_OK) break;
-            if (fi.neg == 0) {
+            if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, NULL, &got, &neg)) != TP_OK) break;
+            if (neg == 0) {
                 tp_count("relax.lbfgs_stable", 1);
                 tp_log(1, "  relax: the L-BFGS end is stable (no Newton finish)\n");
                 break;
@@ -235,10 +236,13 @@ int tp_tube_relax(void *ctx, double *x, double lam)
                st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
         if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
         if (rc || st.reason != TP_CONVERGED || round == 4) break;
-        if ((rc = ops.factor(t, x, lam, 1, &fi)) != TP_OK) break;
-        if (fi.neg == 0) break;
-        double ev;
-        int got = op_eigs(t, x, lam, 1, NULL, &ev, v);
+        /* Counted as the switch counts its candidates (stability.c): a
+         * state the floor-shifted inertia calls stable can still have an
+         * eigenvalue in (-s, 0), a saddle the shifted Newton cannot leave
+         * (it converges onto it where the force vanishes). */
+        if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, v, &got, &neg)) != TP_OK) break;
+        if (neg == 0) break;
+        if (got < 1) got = op_eigs(t, x, lam, 1, NULL, &ev, v); /* eigenvalues off at the points */
         if (got < 1) { rc = got < 0 ? -got : TP_OK; break; }
         tp_count("relax.saddle_escape", 1);
         const double amp = r->cs.switch_amp * r->mesh->edge_mean * sqrt((double)r->mesh->nv);
@@ -249,7 +253,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
             if (E < best) { best = E; sgn = sg; }
         }
         for (int i = 0; i < n; i++) x[i] += sgn * amp * v[i];
-        tp_log(1, "  relax: saddle (%d negative eigenvalues, lowest %.3e): stepping off along its mode\n", fi.neg, ev);
+        tp_log(1, "  relax: saddle (%d negative eigenvalues, lowest %.3e): stepping off along its mode\n", neg, ev);
     }
     free(v);
     free(xt);
