@@ -18,7 +18,8 @@
  *  - below ftol the corrector keeps its factorization;
  *  - with factorizations of H + s I, a crossing inside (-s, 0) is counted
  *    from the eigenvalues: found, located, and a switched state with an
- *    eigenvalue there rejected as unstable.
+ *    eigenvalue there rejected as unstable;
+ *  - a factorization in place that cannot solve is redone at the iterate.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -48,6 +49,7 @@ typedef struct dense {
                                    so inexact that every step contracts by solve_scale / (1 + ...) */
     double ftol_seen;           /* nonzero: count the corrector's factorizations below this force */
     int nfactor_below;
+    int unusable;               /* solves fail until the next factorization (a failed LL^T left in place) */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -65,6 +67,7 @@ static int d_factor(void *ctx, const double *x, double l, int want, tp_factor_in
 {
     dense *d = ctx;
     d->nfactor++;
+    d->unusable = 0;
     if (d->ftol_seen > 0 && !want) {
         double g[64], ss = 0;
         d->g(x, l, g, d->p);
@@ -88,6 +91,7 @@ static int d_solve(void *ctx, const double *b, double *y)
     dense *d = ctx;
     double t[64];
     const int n = d->n;
+    if (d->unusable) return TP_ERR_NUMERIC;
     for (int j = 0; j < n; j++) {
         double s = 0;
         for (int i = 0; i < n; i++) s += d->Q[i * n + j] * b[i];
@@ -1080,6 +1084,85 @@ static void test_crossing_inside_the_floor_band(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a factorization in place that cannot solve is redone ------------
+ * E = F(e) + mu e^2 / 2, F' = atan, e = x - l^2, mu = 0.01: the branch x =
+ * l^2, with H = 1 / (1 + e^2) + mu soft away from it. From (0, 0) (tangent
+ * (0, 1)) the first trial, ds = sqrt(5), lands at e = -5, where the chord
+ * step is slow; the fresh Newton step from e = -3.6 overshoots to 12.7,
+ * and Newton ends in a cycle at |e| ~ 155 (force 3.1, below the divergence
+ * test's 10 times the first: only corr_maxit stops it). The
+ * natural-parameter fallback then fails and leaves its factorization
+ * unusable, as the tube's descent leaves a failed LL^T where it meets an
+ * indefinite H. The halved step's corrector starts from that
+ * factorization: it must refactor at its iterate, not solve the bordered
+ * system whole (a singular H is what that is for; at 113k vertices its LU
+ * costs 4 - 5 factorizations). */
+#define A_MU 0.01
+static double a_E(const double *x, double l, void *p)
+{
+    const double e = x[0] - l * l;
+    return e * atan(e) - 0.5 * log1p(e * e) + 0.5 * A_MU * e * e;
+}
+static void a_g(const double *x, double l, double *g, void *p)
+{
+    const double e = x[0] - l * l;
+    g[0] = atan(e) + A_MU * e;
+}
+static void a_gl(const double *x, double l, double *g, void *p)
+{
+    const double e = x[0] - l * l;
+    g[0] = -2 * l * (1 / (1 + e * e) + A_MU);
+}
+static double a_El(const double *x, double l, void *p)
+{
+    const double e = x[0] - l * l;
+    return -2 * l * (atan(e) + A_MU * e);
+}
+static void a_H(const double *x, double l, double *H, void *p)
+{
+    const double e = x[0] - l * l;
+    H[0] = 1 / (1 + e * e) + A_MU;
+}
+static int failing_descent(void *ctx, double *x, double l, int *iters, double *res, int *ok)
+{
+    dense *d = ctx;
+    d->unusable = 1;
+    *iters = 1;
+    *res = 1;
+    *ok = 0;
+    return TP_OK;
+}
+static void test_unusable_factorization_redone(void **s)
+{
+    dense d = { .n = 1, .E = a_E, .g = a_g, .gl = a_gl, .El = a_El, .H = a_H };
+    tp_cont_ops ops = dense_ops(&d);
+    ops.minimize = failing_descent;
+    tp_cont_opts o = base_opts();
+    o.ds0 = sqrt(5.0);
+    o.ds_max = 3;
+    o.max_angle = 1.5; /* the tangent turns atan(2 l) over the step */
+    o.nev = 0;
+    const double x0[1] = { 0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
+    assert_non_null(c);
+    const long n0 = tp_counter_get("cont.natural"), u0 = tp_counter_get("cont.refactor_unusable"),
+               b0 = tp_counter_get("test.bsolve");
+    tp_cont_point pt;
+    tp_reason why;
+    int ev;
+    assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+    assert_int_equal(why, TP_CONVERGED);
+    const double l = tp_cont_lambda(c), x = tp_cont_x(c)[0];
+    fprintf(stderr, "unusable factorization: l %.6g, x - l^2 = %.3e, %ld natural, %ld refactored, %ld bordered\n", l,
+            x - l * l, tp_counter_get("cont.natural") - n0, tp_counter_get("cont.refactor_unusable") - u0,
+            tp_counter_get("test.bsolve") - b0);
+    assert_true(tp_counter_get("cont.natural") > n0);          /* the first trial failed */
+    assert_true(tp_counter_get("cont.refactor_unusable") > u0); /* the next one refactored */
+    assert_int_equal(tp_counter_get("test.bsolve"), b0);         /* and solved no bordered system */
+    assert_true(fabs(x - l * l) < 1e-10);
+    tp_cont_free(&c);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -1098,6 +1181,7 @@ int main(void)
         cmocka_unit_test(test_crossings_seen_by_the_corrector),
         cmocka_unit_test(test_floor_keeps_the_factorization),
         cmocka_unit_test(test_crossing_inside_the_floor_band),
+        cmocka_unit_test(test_unusable_factorization_redone),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

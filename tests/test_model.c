@@ -348,7 +348,8 @@ static void test_rotation(void **s)
  * equilibrium there. On the reference (axisymmetric) state the roll is the
  * rotation about the axis; with the terms for which that state is an
  * equilibrium at theta = 0 (springs at rest, flat lids on target, lids
- * aligned) it is a zero mode of the true Hessian, to round-off. */
+ * aligned) it is a zero mode of the true Hessian, to round-off. The
+ * gradient modulo the roll (tp_model_unroll) is orthogonal to it. */
 static void test_gauge(void **s)
 {
     (void)s;
@@ -391,6 +392,37 @@ static void test_gauge(void **s)
     assert_true(r[3 * fv] == 0 && r[3 * fv + 1] == 0 && r[3 * fv + 2] == 0);
     /* n terms of size |g| |r_k| cancel in pairs: round-off n eps |g|_max. */
     assert_close(gr, 0.0, 64 * n * 2.2e-16 * vmax(g0, n));
+    /* Modulo the roll (tp_model_unroll): on the symmetric state a change
+     * of round-off only; on an asymmetric one the roll torque removed,
+     * g - (g.r) r with the r of the Hessian's term at that state. */
+    for (int c3 = 0; c3 < 3; c3++) g0[3 * fv + c3] = 0;
+    memcpy(g1, g0, sizeof *g0 * n);
+    assert_int_equal(tp_model_unroll(M, x, fv, g1), TP_OK);
+    for (int k = 0; k < n; k++) assert_close(g1[k], g0[k], 64 * n * 2.2e-16 * vmax(g0, n));
+    double *xa = deformed(m, 10), *ra = malloc(sizeof *ra * n);
+    tp_model_gradient(M, xa, g0, NULL);
+    for (int c3 = 0; c3 < 3; c3++) g0[3 * fv + c3] = 0;
+    assert_int_equal(tp_model_hessian(M, xa, H), TP_OK);
+    memcpy(ra, tp_hess_lowrank(H, 2, &c, &gauge), sizeof *ra * n);
+    double gra = 0, gn = 0;
+    for (int k = 0; k < n; k++) { gra += ra[k] * g0[k]; gn += g0[k] * g0[k]; }
+    fprintf(stderr, "gauge: roll torque %.3e of an asymmetric state, |g| %.3e\n", gra, sqrt(gn));
+    assert_true(fabs(gra) > 1e-8 * sqrt(gn)); /* far above round-off (seen: 3.3e-5 |g|) */
+    memcpy(g1, g0, sizeof *g0 * n);
+    assert_int_equal(tp_model_unroll(M, xa, fv, g1), TP_OK);
+    double g1r = 0;
+    for (int k = 0; k < n; k++) {
+        assert_close(g1[k], g0[k] - gra * ra[k], 1e-14 * sqrt(gn));
+        g1r += g1[k] * ra[k];
+    }
+    assert_close(g1r, 0.0, 1e-14 * sqrt(gn));
+    tp_model_params_of(M)->gauge_rotation = 0; /* off: unchanged */
+    memcpy(g1, g0, sizeof *g0 * n);
+    assert_int_equal(tp_model_unroll(M, xa, fv, g1), TP_OK);
+    assert_memory_equal(g1, g0, sizeof *g0 * n);
+    tp_model_params_of(M)->gauge_rotation = 1;
+    free(xa);
+    free(ra);
 
     /* Axisymmetric reference at theta = 0: the roll is a zero mode. */
     tp_model_params_of(M)->theta = 0;

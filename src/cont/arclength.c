@@ -238,6 +238,21 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         /* Bordering: H a = g, H b = g_l, then the Schur complement. */
         int brc = c->ops.solve(c->ops.ctx, g, a);
         if (!brc) brc = c->ops.solve(c->ops.ctx, c->dg, b);
+        /* A factorization in place that cannot solve (most often the failed
+         * LL^T a natural-parameter fallback's descent stopped on) says
+         * nothing of H here: refactor at the iterate before taking H as
+         * singular (the bordered system whole, an LU that at 113k vertices
+         * costs 4 - 5 factorizations). Counted "cont.refactor_unusable". */
+        if (brc && stale) {
+            tp_error_clear();
+            if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
+            tp_count("cont.corrector_factor", 1);
+            tp_count("cont.refactor_unusable", 1);
+            c->corr_neg = fi.neg;
+            stale = 0;
+            brc = c->ops.solve(c->ops.ctx, g, a);
+            if (!brc) brc = c->ops.solve(c->ops.ctx, c->dg, b);
+        }
         double den = brc ? NAN : tl0 - w * tpc_dot(tx0, b, n);
         double dl = brc ? NAN : (-N + w * tpc_dot(tx0, a, n)) / den;
         double ss = 0;

@@ -24,9 +24,22 @@
  * flagged gauge, to the Hessian only, never to E or g. Newton and the
  * corrector therefore stop moving along the roll, and the inertia and the
  * eigen-solver (which deflates gauge vectors) see only the physical modes.
- * The equilibria are unchanged: they are zeros of the true gradient, which
- * the convergence tests use. The gradient is orthogonal to r exactly for
- * mirror-symmetric (x -> -x) states, as r is mirror-antisymmetric.
+ * The gradient is orthogonal to r exactly for mirror-symmetric (x -> -x)
+ * states, as r is mirror-antisymmetric. On asymmetric ones (a collapsed
+ * tube) the lattice leaves a roll torque g.r, an artefact of the
+ * discretisation, at times above the force tolerance: there the step along
+ * r is g.r / ks, which does not change g.r, and Newton drifts along the roll
+ * at a constant rate without converging (test_collapse_p0's switch stalled
+ * so at an RMS force of 1.37e-9 against ftol 1e-9, all of it along r). The
+ * discrete equilibrium along r lies where the lattice's corrugation of the
+ * roll balances that torque, a turn of the whole state by an arbitrary
+ * angle, which the continuum does not know. So the continuation seeks
+ * equilibria modulo the roll: its gradient (tube_ops.c) is g with its
+ * component along r removed, tp_model_unroll, as if the roll were held by
+ * a constraint whose reaction is the lattice's torque; H + ks r r^T is that
+ * gradient's Jacobian but for terms of the order of g.r. Energy
+ * minimisers (solve/) still see the whole gradient: they descend along r
+ * too, and their end is polished by the continuation's Newton.
  *
  * Failure modes: a zero or non-finite generator (degenerate state) gives
  * TP_ERR_NUMERIC; allocation failure TP_ERR_NOMEM.
@@ -83,17 +96,18 @@ static int build_neighbours(tp_model *M)
     return TP_OK;
 }
 
-int tp_model_add_gauge(tp_model *M, const double *x, tp_hess *H)
+/* The normalised roll generator at x into r (3 nv), zero at the fixed
+ * vertex f. */
+static int roll_generator(tp_model *M, const double *x, int f, double *r)
 {
     const tp_mesh *m = M->m;
-    const int f = tp_hess_fixed_vertex(H), nv = m->nv;
+    const int nv = m->nv;
     if (f < 0 || f >= nv) {
         tp_error_set(TP_ERR_INPUT, "model: gauge: fixed vertex %d out of range", f);
         return TP_ERR_INPUT;
     }
     int rc;
     if (!M->roll_nb && (rc = build_neighbours(M)) != TP_OK) return rc;
-    double *r = M->vec;
     for (int v = 0; v < nv; v++) {
         const int p = M->roll_nb[2 * v], q = M->roll_nb[2 * v + 1];
         for (int c = 0; c < 3; c++) r[3 * v + c] = p >= 0 ? (x[3 * q + c] - x[3 * p + c]) / M->roll_dphi[v] : 0;
@@ -132,6 +146,26 @@ int tp_model_add_gauge(tp_model *M, const double *x, tp_hess *H)
         return TP_ERR_NUMERIC;
     }
     for (int k = 0; k < 3 * nv; k++) r[k] /= nrm;
+    return TP_OK;
+}
+
+int tp_model_add_gauge(tp_model *M, const double *x, tp_hess *H)
+{
+    int rc = roll_generator(M, x, tp_hess_fixed_vertex(H), M->vec);
+    if (rc) return rc;
     tp_count("model.gauge", 1);
-    return tp_hess_add_lowrank(H, r, M->par.ks > 0 ? M->par.ks : 1.0, 1);
+    return tp_hess_add_lowrank(H, M->vec, M->par.ks > 0 ? M->par.ks : 1.0, 1);
+}
+
+int tp_model_unroll(tp_model *M, const double *x, int f, double *g)
+{
+    if (!M->par.gauge_rotation) return TP_OK;
+    double *r = M->vec;
+    int rc = roll_generator(M, x, f, r);
+    if (rc) return rc;
+    const int n = 3 * M->m->nv;
+    double gr = 0;
+    for (int k = 0; k < n; k++) gr += g[k] * r[k];
+    for (int k = 0; k < n; k++) g[k] -= gr * r[k];
+    return TP_OK;
 }

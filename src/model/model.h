@@ -57,6 +57,10 @@ int tp_model_hessian(tp_model *M, const double *x, tp_hess *H);
 double tp_model_dE_dtheta(tp_model *M, const double *x);
 void tp_model_dgrad_dtheta(tp_model *M, const double *x, double *dg);
 void tp_model_dgrad_dp(tp_model *M, const double *x, double *dg);
+/* Removes from g (3 nv, zero at the fixed vertex f) its component along the
+ * roll generator at x (gauge.c), where the gauge is on: the continuation's
+ * equilibria are equilibria modulo the roll. */
+int tp_model_unroll(tp_model *M, const double *x, int f, double *g);
 
 /* Greedy vertex-disjoint colouring of nelem elements of k vertices each
  * (elem[k*e + a]). Fills order (nelem, element ids grouped by colour) and

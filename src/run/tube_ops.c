@@ -1,7 +1,9 @@
 /* tube_ops.c - the tube as a continuation problem (cont.h): lambda is the
  * lid target angle theta, x the vertex positions; the fixed vertex of the
  * Hessian (linalg.h) is the constrained coordinate (its gradient entries are
- * zeroed, so the corrector never moves it).
+ * zeroed, so the corrector never moves it), and the gradient and its
+ * derivative in lambda are taken modulo the roll (gauge.c: the lattice's
+ * roll torque of asymmetric states is not a force Newton can balance).
  *
  * Factorization: of H + s I with the floor shift s (run.h, TP_SHIFT_FLOOR):
  * a supernodal LL^T of the sparse part lifted by a few one-vertex terms
@@ -51,7 +53,7 @@ static int op_grad(void *ctx, const double *x, double lam, double *g)
     set_load(t, lam);
     (void)tp_model_gradient(t->r->model, x, g, NULL);
     zero_fixed(t, g);
-    return TP_OK;
+    return tp_model_unroll(t->r->model, x, tp_hess_fixed_vertex(t->r->H), g);
 }
 static int op_gl(void *ctx, const double *x, double lam, double *dg)
 {
@@ -60,7 +62,7 @@ static int op_gl(void *ctx, const double *x, double lam, double *dg)
     if (t->param == TP_PARAM_P) tp_model_dgrad_dp(t->r->model, x, dg);
     else tp_model_dgrad_dtheta(t->r->model, x, dg);
     zero_fixed(t, dg);
-    return TP_OK;
+    return tp_model_unroll(t->r->model, x, tp_hess_fixed_vertex(t->r->H), dg);
 }
 static double op_El(void *ctx, const double *x, double lam)
 {
