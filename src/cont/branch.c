@@ -17,8 +17,9 @@
  * polished; a candidate is accepted only if it converged, is stable (no
  * negative eigenvalue, counted as everywhere by tp_cont_count_negative),
  * lies lower in energy than the known branch at the same lambda (E_ref,
- * minus a round-off margin), and is farther than min_dist from it (so it did not fall back onto the known branch). The
- * rejection reasons are counted ("switch.rejected_*") and logged. Where
+ * minus a round-off margin), and is farther than min_dist from it (so it
+ * did not fall back onto the known branch). The rejection reasons are
+ * counted ("switch.rejected_*") and logged. Where
  * the caller knows the two signs to be mirror images (ev->mirror_signs:
  * a symmetric state, an antisymmetric mode), the + sign alone.
  */
