@@ -19,7 +19,8 @@
  *  - with factorizations of H + s I, a crossing inside (-s, 0) is counted
  *    from the eigenvalues: found, located, and a switched state with an
  *    eigenvalue there rejected as unstable;
- *  - a factorization in place that cannot solve is redone at the iterate.
+ *  - a factorization in place that cannot solve is redone at the iterate;
+ *  - a descent stopped below ftol by its own limit is accepted.
  * The linear algebra is dense (an eigen-decomposition per factorization),
  * so the test checks the continuation logic, not CHOLMOD.
  */
@@ -1163,6 +1164,63 @@ static void test_unusable_factorization_redone(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a descent stopped below ftol by its own limit is accepted --------
+ * The scene of the test above, whose first trial's corrector fails; the
+ * descent reaches the branch (x = l^2, force 0 to round-off) but reports
+ * itself unconverged, as Newton does at its iteration limit when the force
+ * fell below ftol on a step above xtol. The continuation accepts that
+ * point at the predictor's lambda ("cont.natural_force_met") instead of
+ * halving the step; the same descent reporting a force above ftol is
+ * rejected. */
+static int stopped_descent(void *ctx, double *x, double l, int *iters, double *res, int *ok)
+{
+    dense *d = ctx;
+    x[0] = l * l;
+    double g[1];
+    d->g(x, l, g, d->p);
+    *iters = 50;
+    *res = d->ftol_seen > 0 ? 1e3 * d->ftol_seen : fabs(g[0]);
+    *ok = 0;
+    return TP_OK;
+}
+static void test_descent_below_ftol_accepted(void **s)
+{
+    for (int above = 0; above < 2; above++) {
+        dense d = { .n = 1, .E = a_E, .g = a_g, .gl = a_gl, .El = a_El, .H = a_H };
+        tp_cont_ops ops = dense_ops(&d);
+        ops.minimize = stopped_descent;
+        tp_cont_opts o = base_opts();
+        o.ds0 = sqrt(5.0);
+        o.ds_max = 3;
+        o.max_angle = 1.5;
+        o.nev = 0;
+        if (above) d.ftol_seen = o.ftol; /* the descent reports 1e3 ftol */
+        const double x0[1] = { 0 };
+        tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
+        assert_non_null(c);
+        const long m0 = tp_counter_get("cont.natural_force_met"), r0 = tp_counter_get("cont.rejected");
+        tp_cont_point pt;
+        tp_reason why;
+        int ev;
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why, TP_CONVERGED);
+        const double l = tp_cont_lambda(c), x = tp_cont_x(c)[0];
+        const long met = tp_counter_get("cont.natural_force_met") - m0, rej = tp_counter_get("cont.rejected") - r0;
+        fprintf(stderr, "descent %s ftol: l %.6g, %ld accepted below ftol, %ld rejections\n", above ? "above" : "below",
+                l, met, rej);
+        assert_true(fabs(x - l * l) < 1e-10);
+        if (!above) {
+            assert_int_equal(met, 1);
+            assert_int_equal(rej, 0);
+            assert_true(fabs(l - sqrt(5.0)) < 1e-12); /* the first trial's lambda: tangent (0, 1), ds sqrt(5) */
+        } else {
+            assert_int_equal(met, 0);
+            assert_true(rej >= 1);
+        }
+        tp_cont_free(&c);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -1182,6 +1240,7 @@ int main(void)
         cmocka_unit_test(test_floor_keeps_the_factorization),
         cmocka_unit_test(test_crossing_inside_the_floor_band),
         cmocka_unit_test(test_unusable_factorization_redone),
+        cmocka_unit_test(test_descent_below_ftol_accepted),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -466,6 +466,15 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 for (int i = 0; i < n; i++) c->xn[i] = c->x[i] + c->ds * c->tx[i];
                 if ((rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok)) != TP_OK) return rc;
                 tp_count("cont.natural", 1);
+                /* Stopped below ftol by its own limit (its last step above
+                 * xtol, the one more step its rule asks for not taken):
+                 * accepted, as the corrector's converged iterate is. At 113k
+                 * a step was lost so, its force 3.96e-10 at the 50th
+                 * iteration of 50 (bench/RESULTS.md item 22). */
+                if (!ok && res < c->o.ftol) {
+                    ok = 1;
+                    tp_count("cont.natural_force_met", 1);
+                }
                 if (ok) tp_count("cont.natural_ok", 1);
                 else {
                     const size_t k = strlen(c->why);

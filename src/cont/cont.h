@@ -50,8 +50,9 @@
  * (its full steps along such a mode raise the force) and the problem
  * offers ops.minimize, the step is retried at fixed lambda, the
  * predictor's, by that descent method (a natural-parameter step, counted
- * "cont.natural"); the angle and inertia checks apply to its point as to
- * the corrector's.
+ * "cont.natural"; a descent that stopped unconverged by its own rule with
+ * its force below ftol is accepted, counted "cont.natural_force_met"); the
+ * angle and inertia checks apply to its point as to the corrector's.
  *
  * Events between two accepted points: a change in the number of negative
  * eigenvalues of H (tp_cont_count_negative: the inertia, or more where the
