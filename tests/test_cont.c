@@ -51,6 +51,7 @@ typedef struct dense {
     double ftol_seen;           /* nonzero: count the corrector's factorizations below this force */
     int nfactor_below;
     int unusable;               /* solves fail until the next factorization (a failed LL^T left in place) */
+    double descent_res;         /* nonzero: the force stopped_descent reports (else its true one) */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -1133,11 +1134,12 @@ static int failing_descent(void *ctx, double *x, double l, int *iters, double *r
     *ok = 0;
     return TP_OK;
 }
-static void test_unusable_factorization_redone(void **s)
+/* The scene from (0, 0) with the natural-parameter fallback `descent`. */
+static tp_cont *atan_scene(dense *d, int (*descent)(void *, double *, double, int *, double *, int *))
 {
-    dense d = { .n = 1, .E = a_E, .g = a_g, .gl = a_gl, .El = a_El, .H = a_H };
-    tp_cont_ops ops = dense_ops(&d);
-    ops.minimize = failing_descent;
+    *d = (dense){ .n = 1, .E = a_E, .g = a_g, .gl = a_gl, .El = a_El, .H = a_H, .descent_res = d->descent_res };
+    tp_cont_ops ops = dense_ops(d);
+    ops.minimize = descent;
     tp_cont_opts o = base_opts();
     o.ds0 = sqrt(5.0);
     o.ds_max = 3;
@@ -1146,6 +1148,12 @@ static void test_unusable_factorization_redone(void **s)
     const double x0[1] = { 0 };
     tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
     assert_non_null(c);
+    return c;
+}
+static void test_unusable_factorization_redone(void **s)
+{
+    dense d = { 0 };
+    tp_cont *c = atan_scene(&d, failing_descent);
     const long n0 = tp_counter_get("cont.natural"), u0 = tp_counter_get("cont.refactor_unusable"),
                b0 = tp_counter_get("test.bsolve");
     tp_cont_point pt;
@@ -1179,25 +1187,15 @@ static int stopped_descent(void *ctx, double *x, double l, int *iters, double *r
     double g[1];
     d->g(x, l, g, d->p);
     *iters = 50;
-    *res = d->ftol_seen > 0 ? 1e3 * d->ftol_seen : fabs(g[0]);
+    *res = d->descent_res > 0 ? d->descent_res : fabs(g[0]);
     *ok = 0;
     return TP_OK;
 }
 static void test_descent_below_ftol_accepted(void **s)
 {
     for (int above = 0; above < 2; above++) {
-        dense d = { .n = 1, .E = a_E, .g = a_g, .gl = a_gl, .El = a_El, .H = a_H };
-        tp_cont_ops ops = dense_ops(&d);
-        ops.minimize = stopped_descent;
-        tp_cont_opts o = base_opts();
-        o.ds0 = sqrt(5.0);
-        o.ds_max = 3;
-        o.max_angle = 1.5;
-        o.nev = 0;
-        if (above) d.ftol_seen = o.ftol; /* the descent reports 1e3 ftol */
-        const double x0[1] = { 0 };
-        tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
-        assert_non_null(c);
+        dense d = { .descent_res = above ? 1e3 * base_opts().ftol : 0 };
+        tp_cont *c = atan_scene(&d, stopped_descent);
         const long m0 = tp_counter_get("cont.natural_force_met"), r0 = tp_counter_get("cont.rejected");
         tp_cont_point pt;
         tp_reason why;
