@@ -757,6 +757,71 @@ static void test_eigs(void **state)
     tp_hess_free(&H);
 }
 
+/* The flip (flip.c) against the dense spectrum. K = H + shift I with three
+ * negative eigenvalues (shift from the dense ones, beside an ordinary
+ * low-rank term): with k = 5 the three are flipped, P is definite by the
+ * factorization's inertia, and P's whole spectrum (dense, from the terms H
+ * now holds) is K's with mu_i -> |mu_i| + |shift| for the three, to the
+ * eigenvectors' accuracy (ARPACK at tol = eps: 1e-10 relative). Its solve
+ * is P's. With k = 2 one negative eigenvalue is left: P is not definite
+ * and its inertia says exactly one. */
+static void test_flip(void **state)
+{
+    (void)state;
+    strip s;
+    strip_build(&s);
+    int nv = s.m.nv, N = 3 * nv, n = N - 3;
+    for (int k = 5; k >= 2; k -= 3) {
+        tp_hess *H = tp_hess_create(&s.m, 6, 1 + k);
+        fill_random(H, nv, 111, 0.3);
+        double u0[3 * ROWS * COLS];
+        random_vec(u0, N, 113);
+        assert_int_equal(tp_hess_add_lowrank(H, u0, 0.4, 0), TP_OK);
+        lowrank lr[8] = { { u0, 0.4 } };
+        double *F = dense_free(H, nv, 0, lr, 1), w[3 * ROWS * COLS], want[3 * ROWS * COLS];
+        dense_eig(F, n, w, NULL);
+        const double shift = -0.5 * (w[2] + w[3]);
+        for (int i = 0; i < n; i++) {
+            double mu = w[i] + shift;
+            want[i] = mu < 0 ? -mu + fabs(shift) : mu;
+        }
+        double ev[5], *V = malloc(sizeof(double) * N * 5);
+        int nflip;
+        tp_factor_info fi;
+        long short0 = tp_counter_get("flip.short");
+        assert_int_equal(tp_hess_flip(H, shift, k, 0, NULL, ev, V, &nflip, &fi), k);
+        for (int i = 0; i < k; i++) assert_rel(ev[i], w[i], 1e-10);
+        assert_int_equal(tp_hess_rank(H), 1 + (k < 3 ? k : 3));
+        assert_int_equal(nflip, k < 3 ? k : 3);
+        for (int r = 1; r <= nflip; r++) lr[r].u = tp_hess_lowrank(H, r, &lr[r].c, NULL);
+        double *P = dense_free(H, nv, shift, lr, 1 + nflip), wp[3 * ROWS * COLS];
+        dense_eig(P, n, wp, NULL);
+        if (k == 5) {
+            assert_int_equal(fi.posdef, 1);
+            assert_int_equal(tp_counter_get("flip.short"), short0);
+            /* sort want ascending, then compare with P's spectrum */
+            for (int a = 1; a < n; a++)
+                for (int b = a; b > 0 && want[b] < want[b - 1]; b--) {
+                    double t = want[b]; want[b] = want[b - 1]; want[b - 1] = t;
+                }
+            for (int i = 0; i < n; i++) assert_close(wp[i], want[i], 1e-10 * fabs(w[n - 1]));
+            double b[3 * ROWS * COLS], x[3 * ROWS * COLS];
+            random_vec(b, N, 115);
+            assert_int_equal(tp_hess_solve(H, b, x), TP_OK);
+            assert_true(rel_residual(H, nv, P, x, b) < 1e-12);
+        } else {
+            assert_int_equal(fi.posdef, 0);
+            assert_int_equal(fi.neg, 1);
+            assert_int_equal(count_below(wp, n, 0), 1);
+            assert_int_equal(tp_counter_get("flip.short"), short0 + 1);
+        }
+        free(P);
+        free(F);
+        free(V);
+        tp_hess_free(&H);
+    }
+}
+
 /* A gauge term's mode is deflated; the same term unmarked is physics. */
 static void test_eigs_gauge(void **state)
 {
@@ -902,6 +967,7 @@ int main(void)
         cmocka_unit_test(test_bordered_solve),
         cmocka_unit_test(test_eigs),
         cmocka_unit_test(test_eigs_gauge),
+        cmocka_unit_test(test_flip),
         cmocka_unit_test(test_matrix_market),
         cmocka_unit_test(test_threads),
     };

@@ -10,7 +10,7 @@
  *    state whose sparse part is indefinite; no doubling below round-off;
  *  - expansion reaches plain Newton's minimum;
  *  - L-BFGS on the factored Hessian reaches it too, at a quarter of the
- *    factorizations;
+ *    factorizations; with the negative curvature flipped, without a shift;
  *  - the natural pressure ramp's predictor: no shifted iteration, at most 3
  *    per step, the same end as the arclength ramp. */
 #include <string.h>
@@ -349,6 +349,64 @@ static void test_lbfgs(void **s)
     tp_mesh_free(&m);
 }
 
+/* L-BFGS with the flip (opts.flip, flip.c) from a state between two
+ * minima of test_lbfgs's scene: Newton's from the straight tube, and the
+ * one below it that L-BFGS reaches from 0.02 R0 off it. On the segment
+ * between them the first point (t = 0.5, 0.4, 0.6, ...) where H + shift0 I
+ * has from 1 to TP_LBFGS_FLIP negative eigenvalues (by the exact inertia;
+ * the test fails if there is none) is a start whose every indefinite
+ * refresh the flip alone must make definite: no shift ladder, no
+ * "flip.short". The descent must end at a minimum (confirmed_minimum). */
+static void test_lbfgs_flip(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
+    const int n = 3 * m->nv, fv = top_vertex(m);
+    tp_hess *H = tp_hess_create(m, fv, 4 + TP_LBFGS_FLIP);
+    double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n), *x = malloc(sizeof(double) * n);
+    memcpy(x0, m->x0, sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1,
+                        .shift0 = 1e-8 };
+    tp_solve_stats st;
+    assert_int_equal(tp_newton(M, H, x0, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    displaced(m, fv, x0, 0.02, x1);
+    o.maxiter = 2000;
+    assert_int_equal(tp_lbfgs(M, H, x1, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    const double ts[] = { 0.15, 0.85, 0.1, 0.9, 0.05, 0.95 };
+    int neg = 0;
+    double tt = NAN;
+    for (size_t k = 0; k < sizeof ts / sizeof ts[0] && !(neg >= 1 && neg <= TP_LBFGS_FLIP); k++) {
+        tt = ts[k];
+        for (int i = 0; i < n; i++) x[i] = (1 - tt) * x0[i] + tt * x1[i];
+        assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
+        tp_factor_info fi;
+        assert_int_equal(tp_hess_factor(H, o.shift0, TP_FACTOR_LLT, &fi), TP_OK);
+        neg = fi.neg;
+        fprintf(stderr, "t %.2f: %d negative eigenvalues\n", tt, neg);
+    }
+    assert_true(neg >= 1 && neg <= TP_LBFGS_FLIP);
+    o.flip = 1;
+    const long calls0 = tp_counter_get("flip.calls"), short0 = tp_counter_get("flip.short");
+    const long modes0 = tp_counter_get("flip.modes");
+    assert_int_equal(tp_lbfgs(M, H, x, &o, &st), TP_OK);
+    const long calls = tp_counter_get("flip.calls") - calls0, modes = tp_counter_get("flip.modes") - modes0;
+    fprintf(stderr, "from t = %.2f (%d negative), flipped: lbfgs %d iterations, %d factorizations, %d shifted, "
+                    "%ld flips of %ld modes, E %.15g\n", tt, neg, st.iter, st.nfactor, st.nshift, calls, modes,
+            st.energy);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    assert_true(calls >= 1);
+    assert_true(modes >= neg);
+    assert_int_equal(tp_counter_get("flip.short"), short0);
+    assert_int_equal(st.nshift, 0);
+    (void)confirmed_minimum(M, H, x);
+    free(x0); free(x1); free(x);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
 /* The short tube (L = 3 R0, edge 0.3 R0) the pressure-scene tests run, without
  * eigenvalues. */
 static void short_tube(tp_case *c, double alpha, double p_hat, int steps)
@@ -467,6 +525,7 @@ int main(void)
         cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_lbfgs),
+        cmocka_unit_test(test_lbfgs_flip),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_predictor),
         cmocka_unit_test(test_ramp_arclength),

@@ -20,6 +20,8 @@ enum { TP_PMETHOD_STEPS = 0, TP_PMETHOD_ARCLENGTH = 1 };
 enum { TP_INDEF_SHIFT = 0, TP_INDEF_STOP = 1 };
 enum { TP_DESCENT_LBFGS = 0,       /* relaxation: L-BFGS on the factored Hessian, then Newton */
        TP_DESCENT_NEWTON = 1 };    /* relaxation: shifted Newton alone */
+enum { TP_PRECOND_SHIFT = 0,       /* L-BFGS's P on an indefinite H: H + mu I, mu by the shift ladder */
+       TP_PRECOND_FLIP = 1 };      /* L-BFGS's P on an indefinite H: its negative curvatures flipped */
 enum { TP_HANDS_DURING_RAMP = 0,   /* pressurize with the hands on at theta = 0 */
        TP_HANDS_AFTER_RAMP = 1 };  /* reference protocol: hands off while pressurizing */
 enum { TP_PBASIS_E = 0,            /* theory at p_hat = p R / (E t), E the input modulus */
@@ -76,6 +78,7 @@ typedef struct tp_case {
     int switch_ref_max_neg;  /* known-branch reference only up to this many negative modes */
     long relax_maxiter;      /* CG iterations per relaxation */
     int relax_descent;       /* TP_DESCENT_*: the relaxation's descent after CG */
+    int relax_precond;       /* TP_PRECOND_*: L-BFGS's P where H is indefinite */
     int curvature_on;        /* hoop curvature and theta_w in every bending row */
     int p_hat_basis;         /* TP_PBASIS_*: the modulus the theory comparisons use */
     int profiles_on;         /* profiles/row_NNNN.csv (R_y(s)) and its spectrum per bending row */

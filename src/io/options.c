@@ -43,6 +43,8 @@ static const tp_opt_choice indef_names[] = {
 
 static const tp_opt_choice descent_names[] = {
     {"lbfgs", TP_DESCENT_LBFGS}, {"newton", TP_DESCENT_NEWTON}, {NULL, 0}};
+static const tp_opt_choice precond_names[] = {
+    {"shift", TP_PRECOND_SHIFT}, {"flip", TP_PRECOND_FLIP}, {NULL, 0}};
 static const tp_opt_choice pbasis_names[] = {
     {"E", TP_PBASIS_E}, {"E_eff", TP_PBASIS_E_EFF}, {NULL, 0}};
 
@@ -141,6 +143,8 @@ static const tp_option table[] = {
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),
      .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then Newton where its end is not a stable minimum), or shifted Newton alone"},
+    {"analysis", "relax_precond", TP_OPT_ENUM, "shift", "-", .choices = precond_names, F(relax_precond),
+     .help = "L-BFGS's factored Hessian where it is indefinite: shifted until definite, or its lowest negative eigenvalues flipped (ARPACK)"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
      .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
     {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),

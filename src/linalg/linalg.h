@@ -147,4 +147,17 @@ typedef struct tp_eig_opts { int k; double sigma; double tol; int maxiter; int n
 int tp_eigs_smallest(tp_hess *H, const tp_eig_opts *o, const double *defl, int ndefl,
                      const double *warm, double *evals, double *evecs);
 
+/* H's negative curvatures reflected (flip.c): the k smallest eigenpairs
+ * (tp_eigs_smallest at sigma = -shift, tolerance tol, warm start warm; ev
+ * k eigenvalues of H ascending, V k x 3 nv), a low-rank term c v_i v_i^T
+ * for each with mu_i = lambda_i + shift < 0, c = |shift| - 2 mu_i (P's
+ * eigenvalue |mu_i| + |shift| there; *nflip of them, added after H's own
+ * terms), then H + shift I factored with them (TP_FACTOR_LLT, *fi: posdef
+ * says whether the flip made it definite). H must have room for k more
+ * low-rank terms (tp_hess_create's max_rank); they stay until the next
+ * tp_hess_zero (assembly). Returns the eigenpairs converged, or a negative
+ * error code. */
+int tp_hess_flip(tp_hess *H, double shift, int k, double tol, const double *warm, double *ev, double *V,
+                 int *nflip, tp_factor_info *fi);
+
 #endif

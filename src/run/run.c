@@ -159,7 +159,9 @@ int tp_run_setup(tp_run *r)
     r->model = tp_model_create(r->mesh, &par);
     if (!r->model) return tp_error_code() ? tp_error_code() : TP_ERR_INTERNAL;
     if (c->solver == TP_SOLVER_NEWTON || c->eigen_on) {
-        r->H = tp_hess_create(r->mesh, pick_fixed_vertex(r->mesh), 4);
+        /* the model's low-rank terms, and room for the flip's (solve.h) */
+        const int rank = 4 + (c->relax_precond == TP_PRECOND_FLIP ? TP_LBFGS_FLIP : 0);
+        r->H = tp_hess_create(r->mesh, pick_fixed_vertex(r->mesh), rank);
         if (!r->H) return tp_error_code() ? tp_error_code() : TP_ERR_INTERNAL;
     }
     tp_time_add("setup.model", tp_wtime() - t0);

@@ -204,6 +204,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         if (r->cs.relax_descent == TP_DESCENT_LBFGS) {
             tp_solve_opts ol = o;
             ol.maxiter = 40 * r->cs.maxiter;
+            ol.flip = r->cs.relax_precond == TP_PRECOND_FLIP;
             t0 = tp_wtime();
             rc = tp_lbfgs(r->model, r->H, x, &ol, &st);
             tp_time_add("relax.lbfgs", tp_wtime() - t0);

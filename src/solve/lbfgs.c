@@ -10,7 +10,9 @@
  * 7.4, with H_0 = P^-1 in place of gamma I):
  *
  *   P = H(x_r) + mu I, factored at x_r, definite (mu the floor shift, or
- *       the shifted-Newton ladder's on negative curvature, solve.h),
+ *       the shifted-Newton ladder's on negative curvature, solve.h; or,
+ *       with opts.flip, H + shift0 I with its negative eigenvalues
+ *       reflected, linalg/flip.c),
  *   d = -H_k g by the two-loop recursion over the last TP_LBFGS_PAIRS
  *       pairs s = x_{k+1} - x_k, y = g_{k+1} - g_k, with P^-1 in the middle.
  *
@@ -96,13 +98,27 @@ static void remember(pairs *p, const double *x0, const double *x1, const double 
     if (p->count < TP_LBFGS_PAIRS) p->count++;
 }
 
-/* P at x: H + shift0 I where it is definite, else the shift ladder from a
- * tenth of the last shift. Definiteness is asked as Newton asks it, with
- * the lift probe's back-off (tp_factor_probed): on a snap's indefinite
- * stretch a probe at every refresh failed nearly every time, at
- * TP_LIFT_TRIES LL^Ts each. */
+/* The flip's eigenpairs, kept between refreshes: the lowest vector warms
+ * the next eigen-solve. */
+typedef struct flip_work {
+    int have;            /* ev[0], V's first column from an earlier solve */
+    double ev[TP_LBFGS_FLIP], *V;
+} flip_work;
+
+/* P at x: H + shift0 I where it is definite; else, with o->flip, H's
+ * negative curvatures flipped (tp_hess_flip), as many as the inertia
+ * counts up to TP_LBFGS_FLIP; else, or where the flip falls short (more
+ * negative eigenvalues than that, or vectors too rough), the shift ladder
+ * from a tenth of the last shift, on top of the flip's terms. Without the
+ * flip, definiteness is asked as Newton asks it, with the lift probe's
+ * back-off (tp_factor_probed): on a snap's indefinite stretch a probe at
+ * every refresh failed nearly every time, at TP_LIFT_TRIES LL^Ts each. The
+ * flip needs the count, so it factors with TP_FACTOR_LLT (exact inertia,
+ * MUMPS where the lifts do not make the sparse part definite): a probe
+ * that fails does not say whether H is indefinite, and an eigen-solve on a
+ * definite H would be wasted. */
 static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, tp_lift_probe *pb,
-                    double *mu, tp_solve_stats *st)
+                    flip_work *fw, double *mu, tp_solve_stats *st)
 {
     const tp_mesh *m = tp_model_mesh(M);
     double ta = tp_wtime();
@@ -111,8 +127,26 @@ static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opt
     tp_time_add("lbfgs.assemble", tp_wtime() - ta);
     tp_count("lbfgs.factor", 1);
     tp_factor_info fi;
-    if ((rc = tp_factor_probed(H, o->shift0, pb, &fi, st)) != TP_OK) return rc;
+    if (!o->flip) {
+        if ((rc = tp_factor_probed(H, o->shift0, pb, &fi, st)) != TP_OK) return rc;
+    } else {
+        if ((rc = tp_hess_factor(H, o->shift0, TP_FACTOR_LLT, &fi)) != TP_OK) return rc;
+        st->nfactor++;
+    }
     if (fi.posdef) { *mu = 0; return TP_OK; }
+    if (o->flip && fi.neg > 0) {
+        const int k = fi.neg < TP_LBFGS_FLIP ? fi.neg : TP_LBFGS_FLIP;
+        int nflip;
+        double te = tp_wtime();
+        int got = tp_hess_flip(H, o->shift0, k, 1e-6, fw->have ? fw->V : NULL, fw->ev, fw->V, &nflip, &fi);
+        tp_time_add("lbfgs.flip", tp_wtime() - te);
+        if (got < 0) return -got;
+        st->nfactor++;
+        fw->have = got > 0;
+        tp_log(2, "  lbfgs: flipped %d of %d negative eigenvalues (lowest %.3e): P %s\n", nflip, k,
+               got > 0 ? fw->ev[0] : NAN, fi.posdef ? "definite" : "not definite");
+        if (fi.posdef) { *mu = 0; return TP_OK; }
+    }
     return tp_shift_until_definite(H, m, o->shift0, *mu, mu, st);
 }
 
@@ -121,13 +155,15 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     const tp_mesh *m = tp_model_mesh(M);
     const int n = 3 * m->nv, fv = tp_hess_fixed_vertex(H);
     pairs p = { .n = n };
+    flip_work fw = { 0 };
+    if (o->flip) fw.V = tp_malloc(sizeof(double) * n * TP_LBFGS_FLIP);
     p.s = tp_malloc(sizeof(double) * n * TP_LBFGS_PAIRS);
     p.y = tp_malloc(sizeof(double) * n * TP_LBFGS_PAIRS);
     double *g = tp_malloc(sizeof(double) * n), *d = tp_malloc(sizeof(double) * n);
     double *xt = tp_malloc(sizeof(double) * n), *gt = tp_malloc(sizeof(double) * n);
     double *xe = tp_malloc(sizeof(double) * n), *ge = tp_malloc(sizeof(double) * n);
     int rc = TP_OK;
-    if (!p.s || !p.y || !g || !d || !xt || !gt || !xe || !ge) { rc = TP_ERR_NOMEM; goto done; }
+    if (!p.s || !p.y || !g || !d || !xt || !gt || !xe || !ge || (o->flip && !fw.V)) { rc = TP_ERR_NOMEM; goto done; }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime(), mu = 0;
     tp_lift_probe pb = { 0, 1 };
@@ -144,7 +180,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
         if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
         if (since < 0 || since >= TP_LBFGS_REFRESH) {
-            if ((rc = refactor(M, H, x, o, &pb, &mu, st)) != TP_OK) break;
+            if ((rc = refactor(M, H, x, o, &pb, &fw, &mu, st)) != TP_OK) break;
             since = 0;
         }
         double ts = tp_wtime();
@@ -220,6 +256,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     }
     tp_time_add("lbfgs", tp_wtime() - t0);
 done:
+    free(fw.V);
     free(p.s); free(p.y); free(g); free(d); free(xt); free(gt); free(xe); free(ge);
     return rc;
 }

@@ -31,6 +31,8 @@ typedef struct tp_solve_opts {
     int quiet;           /* no level-1 note when shifting starts (the per-iteration lines are level 2) */
     int expand;          /* steps that pass Armijo at a = 1 are tried at a = 2, 4, ..., 64 while
                             the energy keeps falling (newton.c; relaxations through a snap) */
+    int flip;            /* L-BFGS: P flips H's negative curvatures where H + shift0 I is not
+                            definite, instead of shifting every direction (lbfgs.c) */
     const volatile int *stop; /* non-NULL: stop with TP_INTERRUPTED before an iteration once *stop
                                  is nonzero (a signal's flag: relaxations run for up to an hour) */
 } tp_solve_opts;
@@ -107,9 +109,14 @@ int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double 
  * stopping criteria as tp_newton (indefinite and expand are ignored: P is
  * always made definite, and the line search expands where the curvature
  * condition fails); nshift counts the refactorizations that needed a shift.
- * No stability verdict: finish with tp_newton where one is needed. */
+ * No stability verdict: finish with tp_newton where one is needed. With
+ * opts.flip, P flips H's negative curvatures where H + shift0 I is not
+ * definite (tp_hess_flip, linalg.h): H must have room for TP_LBFGS_FLIP
+ * more low-rank terms, and is left holding them (reassemble before using
+ * it for H). */
 #define TP_LBFGS_PAIRS 8
 #define TP_LBFGS_REFRESH 20
+#define TP_LBFGS_FLIP 6 /* eigenpairs an opts.flip refresh computes (H's low-rank terms it may add) */
 int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
 /* Polak-Ribiere+ nonlinear CG (the paper's method) with restarts and a
