@@ -20,6 +20,10 @@
  *    drop of more than 5% is classified "collapse", and the run goes on
  *    along the collapsed branch, stable, its torque below 95% of the
  *    event's.
+ * test_collapse_p0_flip repeats it with L-BFGS's factor flipping the
+ * negative curvature (analysis.relax_precond = flip): the same checks, and
+ * the flip must have run, sufficed, and let the first sign's L-BFGS end
+ * stable by itself.
  * test_collapse_runaway repeats the scene with shifted Newton alone
  * (relax_descent = newton) on the cut budget (solver.maxiter 5: 50
  * iterations): it does not reach the collapsed state, the relaxation runs
@@ -32,7 +36,7 @@
 
 #include "testrun.h"
 
-static void collapse_case(tp_case *cp, int descent, const char *dir)
+static void collapse_case(tp_case *cp, int descent, int precond, const char *dir)
 {
     tp_case c;
     tp_case_defaults(&c);
@@ -48,18 +52,17 @@ static void collapse_case(tp_case *cp, int descent, const char *dir)
     c.nev = 4;
     c.relax_maxiter = 300;
     c.relax_descent = descent;
+    c.relax_precond = precond;
     c.maxiter = 5;
     c.write_states = 0;
     assert_int_equal(tu_run_case(&c, dir, "collapse"), 0);
     *cp = c;
 }
 
-static void test_collapse_p0(void **s)
+static void check_collapsed(int precond, const char *dir)
 {
-    if (getenv("TP_ASAN")) skip(); /* minutes under the sanitizers; the solver paths it takes are covered there */
     tp_case c;
-    const char *dir = "build/test-runs/collapse";
-    collapse_case(&c, TP_DESCENT_LBFGS, dir);
+    collapse_case(&c, TP_DESCENT_LBFGS, precond, dir);
     char p[1200];
     snprintf(p, sizeof p, "%s/summary.json", dir);
     cJSON *sum = read_json(p);
@@ -97,10 +100,33 @@ static void test_collapse_p0(void **s)
         if (at(&t, i, "theta_deg") > th_w && at(&t, i, "neg") == 0 && at(&t, i, "M_hat") < 0.95 * M_w) ncol++;
     print_message("collapsed branch: %d stable rows below 95%% of the event's torque %.4f\n", ncol, M_w);
     assert_true(ncol >= 1);
+    if (precond == TP_PRECOND_FLIP) {
+        /* the flip ran and sufficed, and the first sign's L-BFGS reached the
+         * stable collapsed state by itself (with the shift it stops at its
+         * iteration cap, DECISIONS) */
+        cJSON *cnt = cJSON_GetObjectItem(sum, "counters");
+        assert_true(cJSON_GetObjectItem(cnt, "flip.calls")->valuedouble >= 1);
+        assert_null(cJSON_GetObjectItem(cnt, "flip.short"));
+        assert_true(cJSON_GetObjectItem(cnt, "relax.lbfgs_stable")->valuedouble >= 1);
+    }
 
     free_table(&t);
     cJSON_Delete(ev);
     cJSON_Delete(sum);
+}
+
+static void test_collapse_p0(void **s)
+{
+    if (getenv("TP_ASAN")) skip(); /* minutes under the sanitizers; the solver paths it takes are covered there */
+    check_collapsed(TP_PRECOND_SHIFT, "build/test-runs/collapse");
+}
+
+/* The same with L-BFGS's factor flipping the negative curvature
+ * (analysis.relax_precond = flip, linalg/flip.c). */
+static void test_collapse_p0_flip(void **s)
+{
+    if (getenv("TP_ASAN")) skip();
+    check_collapsed(TP_PRECOND_FLIP, "build/test-runs/collapse-flip");
 }
 
 static void test_collapse_runaway(void **s)
@@ -108,7 +134,7 @@ static void test_collapse_runaway(void **s)
     if (getenv("TP_ASAN")) skip();
     tp_case c;
     const char *dir = "build/test-runs/collapse-runaway";
-    collapse_case(&c, TP_DESCENT_NEWTON, dir);
+    collapse_case(&c, TP_DESCENT_NEWTON, TP_PRECOND_SHIFT, dir);
     char p[1200];
     snprintf(p, sizeof p, "%s/summary.json", dir);
     cJSON *sum = read_json(p);
@@ -128,7 +154,7 @@ static void test_collapse_runaway(void **s)
 
 int main(void)
 {
-    const struct CMUnitTest t[] = { cmocka_unit_test(test_collapse_p0),
+    const struct CMUnitTest t[] = { cmocka_unit_test(test_collapse_p0), cmocka_unit_test(test_collapse_p0_flip),
                                     cmocka_unit_test(test_collapse_runaway) };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

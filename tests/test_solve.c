@@ -11,6 +11,7 @@
  *  - expansion reaches plain Newton's minimum;
  *  - L-BFGS on the factored Hessian reaches it too, at a quarter of the
  *    factorizations; with the negative curvature flipped, without a shift;
+ *  - the escape step off an unstable state, on closed-form mode energies;
  *  - the natural pressure ramp's predictor: no shifted iteration, at most 3
  *    per step, the same end as the arclength ramp. */
 #include <string.h>
@@ -407,6 +408,47 @@ static void test_lbfgs_flip(void **s)
     tp_mesh_free(&m);
 }
 
+/* The escape step (escape.c) on energies along the mode known in closed
+ * form, E(t) = g t + lambda t^2 / 2 + b t^4 (+ c |t|^3):
+ *  - bend_p026's pitchfork (lambda -9.4e-9, b 3.7e-2, amp 0.8, g 1e-14):
+ *    quartic, |t| = sqrt(-lambda / (4 b)) and the depth lambda^2 / (16 b)
+ *    to 1e-9 (b is measured from exact even parts: round-off only), on the
+ *    side g lowers (t < 0);
+ *  - lambda -1, b 1, amp 0.1: descent, doubled twice to 0.4 (0.8 would
+ *    rise: -0.32 + 0.41), the minimum being at 0.5;
+ *  - a cubic well (c 1, lambda -1e-9): no regime within the halvings, the
+ *    fixed step amp. */
+typedef struct { double g, lambda, b, c; } mode_energy;
+
+static double mode_E(void *ctx, double t)
+{
+    const mode_energy *q = ctx;
+    return q->g * t + 0.5 * q->lambda * t * t + q->c * fabs(t) * t * t + q->b * t * t * t * t;
+}
+
+static void test_escape_step(void **s)
+{
+    tp_escape how;
+    mode_energy q = { 1e-14, -9.4e-9, 3.7e-2, 0 };
+    double t = tp_escape_step_1d(mode_E, &q, q.lambda, 0.8, &how);
+    assert_int_equal(how.regime, TP_ESCAPE_QUARTIC);
+    assert_true(t < 0);
+    assert_rel(fabs(t), sqrt(-q.lambda / (4 * q.b)), 1e-9);
+    assert_rel(how.drop, q.lambda * q.lambda / (16 * q.b), 1e-9);
+
+    q = (mode_energy){ 0, -1, 1, 0 };
+    t = tp_escape_step_1d(mode_E, &q, q.lambda, 0.1, &how);
+    assert_int_equal(how.regime, TP_ESCAPE_DESCENT);
+    assert_int_equal(how.doublings, 2);
+    assert_rel(fabs(t), 0.4, 1e-15);
+    assert_rel(how.drop, -mode_E(&q, t), 1e-15);
+
+    q = (mode_energy){ 0, -1e-9, 0, 1 };
+    t = tp_escape_step_1d(mode_E, &q, q.lambda, 0.8, &how);
+    assert_int_equal(how.regime, TP_ESCAPE_FIXED);
+    assert_rel(fabs(t), 0.8, 1e-15);
+}
+
 /* The short tube (L = 3 R0, edge 0.3 R0) the pressure-scene tests run, without
  * eigenvalues. */
 static void short_tube(tp_case *c, double alpha, double p_hat, int steps)
@@ -526,6 +568,7 @@ int main(void)
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_lbfgs),
         cmocka_unit_test(test_lbfgs_flip),
+        cmocka_unit_test(test_escape_step),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_predictor),
         cmocka_unit_test(test_ramp_arclength),

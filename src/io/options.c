@@ -142,7 +142,7 @@ static const tp_option table[] = {
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),
-     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then Newton where its end is not a stable minimum), or shifted Newton alone"},
+     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then shifted Newton where it stopped short), or shifted Newton alone"},
     {"analysis", "relax_precond", TP_OPT_ENUM, "shift", "-", .choices = precond_names, F(relax_precond),
      .help = "L-BFGS's factored Hessian where it is indefinite: shifted until definite, or its lowest negative eigenvalues flipped (ARPACK)"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),

@@ -183,9 +183,8 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     if (rc) return rc;
     /* Then minimise: L-BFGS on the factored Hessian (analysis.relax_descent
      * = lbfgs, solve/lbfgs.c: one factorization per TP_LBFGS_REFRESH steps
-     * through the snap's long descent), then, unless L-BFGS converged to a
-     * stable state, shifted Newton, which descends off a saddle or goes on
-     * where L-BFGS stopped short (its reason is logged). Both only accept
+     * through the snap's long descent), then, where L-BFGS stopped short
+     * (its reason is logged), shifted Newton, which descends off a saddle. Both only accept
      * steps that lower the energy, unlike the plain Newton polish, so a
      * state that CG left near the unstable branch (the energy landscape is
      * flat just past a bifurcation) moves down along the negative curvature
@@ -195,12 +194,18 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     o.maxiter = 10 * r->cs.maxiter;
     o.expand = 1;
     /* A minimiser can still converge to a saddle (approaching it along its
-     * stable manifold). Then step off along the lowest eigenvector, to the
-     * side of lower energy, and minimise again (at most 4 times). */
+     * stable manifold), or stop below ftol on the unstable slope of a valley
+     * so flat that the force is that small there. Then step off along the
+     * lowest eigenvector (tp_escape_step, solve.h: toward lower energy, or
+     * into the quartic well of a pitchfork) and minimise again (at most 4
+     * times). */
     const int n = 3 * r->mesh->nv;
     double *v = tp_malloc(sizeof(double) * n), *xt = tp_malloc(sizeof(double) * n);
     if (!v || !xt) { free(v); free(xt); return TP_ERR_NOMEM; }
+    tp_cont_ops ops = tp_tube_ops(t);
     for (int round = 0; round < 5 && !rc; round++) {
+        int neg = 0, got = 0, newton = 0;
+        double ev = NAN;
         if (r->cs.relax_descent == TP_DESCENT_LBFGS) {
             tp_solve_opts ol = o;
             ol.maxiter = 40 * r->cs.maxiter;
@@ -213,50 +218,56 @@ int tp_tube_relax(void *ctx, double *x, double lam)
                    st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
             if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("L-BFGS", st.iter); break; }
             if (rc) break;
-        }
-        /* A converged L-BFGS end that is already stable is the minimum:
-         * Newton would only polish it (the switch's own Newton polish
-         * follows), and where the end sits in a valley softer than the
-         * floor shift it crawled along it (bend_p026's first switch: 189
-         * iterations, about 200 s, for an energy 9e-11 lower). An unstable
-         * end goes on to shifted Newton, which descends off it. */
-        tp_cont_ops ops = tp_tube_ops(t);
-        int neg, got;
-        double ev = NAN;
-        if (r->cs.relax_descent == TP_DESCENT_LBFGS && st.reason == TP_CONVERGED) {
-            if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, NULL, &got, &neg)) != TP_OK) break;
-            if (neg == 0) {
-                tp_count("relax.lbfgs_stable", 1);
-                tp_log(1, "  relax: the L-BFGS end is stable (no Newton finish)\n");
-                break;
+            /* A converged L-BFGS end that is already stable is the minimum:
+             * Newton would only polish it (the switch's own Newton polish
+             * follows), and where the end sits in a valley softer than the
+             * floor shift it crawled along it (bend_p026's first switch: 189
+             * iterations, about 200 s, for an energy 9e-11 lower). A
+             * converged end that is not stable is stepped off at once:
+             * shifted Newton from there crawled (bend_p026's second switch
+             * with the flip: 144 iterations at 1e-12 each in energy, the
+             * lowest eigenvalue -1e-8, inside the valley). An end that did
+             * not converge goes on to shifted Newton. */
+            if (st.reason == TP_CONVERGED) {
+                if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, v, &got, &neg)) != TP_OK) break;
+                if (neg == 0) {
+                    tp_count("relax.lbfgs_stable", 1);
+                    tp_log(1, "  relax: the L-BFGS end is stable (no Newton finish)\n");
+                    break;
+                }
             }
         }
-        t0 = tp_wtime();
-        rc = tp_newton(r->model, r->H, x, &o, &st);
-        tp_time_add("relax.newton", tp_wtime() - t0);
-        tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
-                  "fixed vertex's reaction %.2e (%s)\n",
-               st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
-        if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
-        if (rc || st.reason != TP_CONVERGED || round == 4) break;
-        /* Counted as the switch counts its candidates (stability.c): a
-         * state the floor-shifted inertia calls stable can still have an
-         * eigenvalue in (-s, 0), a saddle the shifted Newton cannot leave
-         * (it converges onto it where the force vanishes). */
-        if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, v, &got, &neg)) != TP_OK) break;
-        if (neg == 0) break;
+        if (neg == 0) {
+            newton = 1;
+            t0 = tp_wtime();
+            rc = tp_newton(r->model, r->H, x, &o, &st);
+            tp_time_add("relax.newton", tp_wtime() - t0);
+            tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
+                      "fixed vertex's reaction %.2e (%s)\n",
+                   st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
+            if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
+            if (rc || st.reason != TP_CONVERGED) break;
+            /* Counted as the switch counts its candidates (stability.c): a
+             * state the floor-shifted inertia calls stable can still have an
+             * eigenvalue in (-s, 0), a saddle the shifted Newton cannot leave
+             * (it converges onto it where the force vanishes). */
+            if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, v, &got, &neg)) != TP_OK) break;
+            if (neg == 0) break;
+        }
+        if (round == 4) break;
         if (got < 1) got = op_eigs(t, x, lam, 1, NULL, &ev, v); /* eigenvalues off at the points */
         if (got < 1) { rc = got < 0 ? -got : TP_OK; break; }
         tp_count("relax.saddle_escape", 1);
-        const double amp = r->cs.switch_amp * r->mesh->edge_mean * sqrt((double)r->mesh->nv);
-        double best = INFINITY, sgn = 1;
-        for (int sg = -1; sg <= 1; sg += 2) {
-            for (int i = 0; i < n; i++) xt[i] = x[i] + sg * amp * v[i];
-            double E = tp_model_energy(r->model, xt, NULL);
-            if (E < best) { best = E; sgn = sg; }
-        }
-        for (int i = 0; i < n; i++) x[i] += sgn * amp * v[i];
-        tp_log(1, "  relax: saddle (%d negative eigenvalues, lowest %.3e): stepping off along its mode\n", neg, ev);
+        static const char *const regime[] = { "fixed", "descent", "quartic" };
+        const double unit = r->mesh->edge_mean * sqrt((double)r->mesh->nv); /* a step of 1: this many edges RMS */
+        tp_escape how;
+        const double step = tp_escape_step(r->model, x, v, ev, r->cs.switch_amp * unit, xt, &how);
+        if (how.regime == TP_ESCAPE_QUARTIC) tp_count("relax.escape_quartic", 1);
+        for (int i = 0; i < n; i++) x[i] += step * v[i];
+        tp_log(1, "  relax: %s (%d negative eigenvalues, lowest %.3e): stepping off along its mode by %.3g "
+                  "edges RMS (%s step, %d doublings), energy %.3e lower\n",
+               newton ? "saddle" : "unstable L-BFGS end", neg, ev, fabs(step) / unit, regime[how.regime],
+               how.doublings, how.drop);
     }
     free(v);
     free(xt);

@@ -119,6 +119,26 @@ int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double 
 #define TP_LBFGS_FLIP 6 /* eigenpairs an opts.flip refresh computes (H's low-rank terms it may add) */
 int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
+/* The step t off an unstable equilibrium x along a unit eigenvector v of
+ * its Hessian, eigenvalue lambda < 0 (escape.c): toward lower energy from
+ * amp, doubled while the energy falls; or, where the energy along v is
+ * quartic at that scale (a state at a symmetric pitchfork), the minimum of
+ * lambda t^2 / 2 + b t^4 with b measured; else amp toward the lower side.
+ * xt (3 nv) is scratch. how gets the regime, the doublings and the energy
+ * drop (measured for a descent, the model's for the quartic, E(x) minus the
+ * lower side's for the fixed step). */
+typedef enum { TP_ESCAPE_FIXED, TP_ESCAPE_DESCENT, TP_ESCAPE_QUARTIC } tp_escape_regime;
+typedef struct tp_escape {
+    tp_escape_regime regime;
+    int doublings;
+    double drop;
+} tp_escape;
+double tp_escape_step(tp_model *M, const double *x, const double *v, double lambda, double amp, double *xt,
+                      tp_escape *how);
+/* The same on any energy along the mode, energy(ctx, t) = E(x + t v). */
+double tp_escape_step_1d(double (*energy)(void *ctx, double t), void *ctx, double lambda, double amp,
+                         tp_escape *how);
+
 /* Polak-Ribiere+ nonlinear CG (the paper's method) with restarts and a
  * secant line search on the directional derivative. maxiter counts CG
  * iterations. */
