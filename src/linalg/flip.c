@@ -9,7 +9,8 @@
  * shift ladder (solve.h) instead adds mu > -mu_1 to every eigenvalue:
  * through a snap at 113k vertices that was 1e3 - 1e5 times the soft modes'
  * curvature, and a step along them that much too short (DECISIONS:
- * "L-BFGS's factor flips the negative curvature").
+ * "L-BFGS's factor may flip the negative curvature instead of shifting
+ * it").
  *
  * The terms are H's low-rank terms (SMW, linalg.h), not gauge-marked, so
  * the sparse part, its pattern and analysis stand; the factorization is

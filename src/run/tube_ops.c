@@ -184,11 +184,11 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     /* Then minimise: L-BFGS on the factored Hessian (analysis.relax_descent
      * = lbfgs, solve/lbfgs.c: one factorization per TP_LBFGS_REFRESH steps
      * through the snap's long descent), then, where L-BFGS stopped short
-     * (its reason is logged), shifted Newton, which descends off a saddle. Both only accept
-     * steps that lower the energy, unlike the plain Newton polish, so a
-     * state that CG left near the unstable branch (the energy landscape is
-     * flat just past a bifurcation) moves down along the negative curvature
-     * instead of back onto the saddle. */
+     * (its reason is logged), shifted Newton, which descends off a saddle.
+     * Both only accept steps that lower the energy, unlike the plain Newton
+     * polish, so a state that CG left near the unstable branch (the energy
+     * landscape is flat just past a bifurcation) moves down along the
+     * negative curvature instead of back onto the saddle. */
     o.ftol = r->cs.ftol;
     o.xtol = r->cs.xtol;
     o.maxiter = 10 * r->cs.maxiter;
@@ -225,7 +225,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
              * iterations, about 200 s, for an energy 9e-11 lower). A
              * converged end that is not stable is stepped off at once:
              * shifted Newton from there crawled (bend_p026's second switch
-             * with the flip: 144 iterations at 1e-12 each in energy, the
+             * with the flip: 184 iterations at 1e-12 each in energy, the
              * lowest eigenvalue -1e-8, inside the valley). An end that did
              * not converge goes on to shifted Newton. */
             if (st.reason == TP_CONVERGED) {
@@ -265,9 +265,9 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         if (how.regime == TP_ESCAPE_QUARTIC) tp_count("relax.escape_quartic", 1);
         for (int i = 0; i < n; i++) x[i] += step * v[i];
         tp_log(1, "  relax: %s (%d negative eigenvalues, lowest %.3e): stepping off along its mode by %.3g "
-                  "edges RMS (%s step, %d doublings), energy %.3e lower\n",
+                  "edges RMS (%s step, %d doublings), energy change %.3e\n",
                newton ? "saddle" : "unstable L-BFGS end", neg, ev, fabs(step) / unit, regime[how.regime],
-               how.doublings, how.drop);
+               how.doublings, -how.drop);
     }
     free(v);
     free(xt);
