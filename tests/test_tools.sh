@@ -27,6 +27,8 @@
 #    neither (empty); wavelength.png; a corrupt or missing branch.csv named, the run left out;
 #  - with $TP_BIN, the program waits passively where OMP_WAIT_POLICY is unset and keeps a
 #    value set (tubepath version reports the runtime's threads);
+#  - with $TP_BIN, on a pseudo-terminal the run shows its bending and relaxation progress
+#    lines, and on a pipe neither;
 #  - tools/sweep --slurm writes an array script of 3 x 2 = 6 tasks, a 6-line index, and runs
 #    nothing;
 #  - tp_cmd_plot (compiled here with a tiny driver, if gcc exists) finds tools/ through
@@ -296,6 +298,26 @@ PYEOF
     else fail "the small bending run: $(cat "$T/out")"; fi
 else
     echo "skip: no usable tubepath binary for the bending run (profiles, ry.png, curvature maps)"
+fi
+
+# ---- progress lines on a terminal ------------------------------------------------------------
+# The same run on a pseudo-terminal (script(1), util-linux): the bending progress line (bend.c,
+# "~N s left") and, during the switch, the relaxation's (tube_ops.c, "relax: L-BFGS iteration 1",
+# shown at once, then at most once a second); on a pipe neither, the log lines alone.
+if [ -x "$BIN" ] && command -v script > /dev/null 2>&1; then
+    sed "s|^dir = .*|dir = $T/bend_pty|" "$T/bend.ini" > "$T/bend_pty.ini"
+    if script -qec "OMP_NUM_THREADS=1 '$BIN' run '$T/bend_pty.ini'" /dev/null > "$T/pty.out" 2>&1 \
+       && grep -q ' s left' "$T/pty.out" && grep -q 'relax: L-BFGS iteration 1 ' "$T/pty.out"; then
+        ok "on a terminal: the bending and relaxation progress lines"
+    else fail "on a terminal: no progress lines in $(tr '\r' '\n' < "$T/pty.out" | head -5)"; fi
+    sed "s|^dir = .*|dir = $T/bend_pipe|" "$T/bend.ini" > "$T/bend_pipe.ini"
+    if OMP_NUM_THREADS=1 "$BIN" run "$T/bend_pipe.ini" > "$T/pipe.out" 2>&1 \
+       && grep -q 'relax: .* L-BFGS iterations' "$T/pipe.out" \
+       && ! grep -q -e ' s left' -e 'relax: L-BFGS iteration' "$T/pipe.out"; then
+        ok "on a pipe: log lines, no progress lines"
+    else fail "on a pipe: progress lines, or no relaxation log line"; fi
+else
+    echo "skip: no tubepath binary or no script(1) for the progress lines"
 fi
 
 # ---- corrupt and missing inputs ------------------------------------------------------------

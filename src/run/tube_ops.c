@@ -26,6 +26,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* Sets the load parameter lambda on the model. */
 static void set_load(tube_ctx *t, double lam)
@@ -158,6 +159,43 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
 /* A stop signal (SIGINT, SIGTERM) during a relaxation: it can run for an
  * hour on a fine mesh, so it stops at its next iteration and the error
  * travels up to the bending loop, which stops the run there (bend.c). */
+/* A relaxation's progress on a terminal (issue 5: a long run shows its
+ * progress): at 113k vertices one L-BFGS descent runs for 30 - 50 minutes,
+ * during which the bending progress line would stand still. One line,
+ * rewritten in place at the first iteration and then at most once a
+ * second, cleared when the solver returns (before its log line); nothing
+ * when stderr is not a terminal or with --verbose (whose iteration lines
+ * say more) or --quiet. */
+typedef struct relax_line {
+    const char *solver;
+    double t0, last;
+    int shown;
+} relax_line;
+
+static void relax_progress(void *ctx, int iter, double energy, double frms)
+{
+    relax_line *l = ctx;
+    const double now = tp_wtime();
+    if (iter > 1 && now - l->last < 1.0) return;
+    l->last = now;
+    l->shown = 1;
+    fprintf(stderr, "\r  relax: %s iteration %d  rms force %.3e  energy %.12g  %.0f s   ", l->solver, iter, frms,
+            energy, now - l->t0);
+}
+
+static void relax_line_start(relax_line *l, const char *solver, tp_solve_opts *o)
+{
+    *l = (relax_line){ .solver = solver, .t0 = tp_wtime() };
+    const int on = tp_log_level == 1 && isatty(STDERR_FILENO);
+    o->progress = on ? relax_progress : NULL;
+    o->progress_ctx = on ? l : NULL;
+}
+
+static void relax_line_end(const relax_line *l)
+{
+    if (l->shown) fprintf(stderr, "\r%100s\r", "");
+}
+
 static int interrupted(const char *solver, int iter)
 {
     tp_error_set(TP_ERR_INTERRUPTED, "relaxation interrupted by signal %d after %d %s iterations", (int)tp_stop_signal,
@@ -210,9 +248,12 @@ int tp_tube_relax(void *ctx, double *x, double lam)
             tp_solve_opts ol = o;
             ol.maxiter = 40 * r->cs.maxiter;
             ol.flip = r->cs.relax_precond == TP_PRECOND_FLIP;
+            relax_line line;
+            relax_line_start(&line, "L-BFGS", &ol);
             t0 = tp_wtime();
             rc = tp_lbfgs(r->model, r->H, x, &ol, &st);
             tp_time_add("relax.lbfgs", tp_wtime() - t0);
+            relax_line_end(&line);
             tp_log(1, "  relax: %d L-BFGS iterations (%d factorizations, %d shifted, %d step doublings), "
                       "rms force %.3e (%s)\n",
                    st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
@@ -239,9 +280,13 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         }
         if (neg == 0) {
             newton = 1;
+            relax_line line;
+            tp_solve_opts on = o;
+            relax_line_start(&line, "shifted-Newton", &on);
             t0 = tp_wtime();
-            rc = tp_newton(r->model, r->H, x, &o, &st);
+            rc = tp_newton(r->model, r->H, x, &on, &st);
             tp_time_add("relax.newton", tp_wtime() - t0);
+            relax_line_end(&line);
             tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
                       "fixed vertex's reaction %.2e (%s)\n",
                    st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));

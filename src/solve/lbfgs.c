@@ -246,6 +246,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         }
         tp_log(2, "  lbfgs %4d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g  pairs %d\n", it + 1, E, ft,
                a * xrms, a, mu, p.count);
+        if (o->progress) o->progress(o->progress_ctx, it + 1, E, ft);
     }
     /* The fixed vertex's reaction at the final iterate (solve.h). */
     if (!rc) {

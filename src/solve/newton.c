@@ -284,6 +284,7 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
             break;
         }
         tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g  ls %d\n", it + 1, E, ft, a * xrms, a, mu, st->nls);
+        if (o->progress) o->progress(o->progress_ctx, it + 1, E, ft);
     }
     tp_time_add("newton", tp_wtime() - t0);
     free(g); free(dx); free(xt); free(gt); free(xe); free(ge);

@@ -35,6 +35,10 @@ typedef struct tp_solve_opts {
                             definite, instead of shifting every direction (lbfgs.c) */
     const volatile int *stop; /* non-NULL: stop with TP_INTERRUPTED before an iteration once *stop
                                  is nonzero (a signal's flag: relaxations run for up to an hour) */
+    void (*progress)(void *ctx, int iter, double energy, double frms); /* non-NULL: called after
+                                 every accepted iteration of Newton and L-BFGS (a terminal's
+                                 progress line, tube_ops.c) */
+    void *progress_ctx;
 } tp_solve_opts;
 
 typedef struct tp_solve_stats {
