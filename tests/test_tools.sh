@@ -304,7 +304,7 @@ fi
 # The same run on a pseudo-terminal (script(1), util-linux): the bending progress line (bend.c,
 # "~N s left") and, during the switch, the relaxation's (tube_ops.c, "relax: L-BFGS iteration 1",
 # shown at once, then at most once a second); on a pipe neither, the log lines alone.
-if [ -x "$BIN" ] && command -v script > /dev/null 2>&1; then
+if [ -x "$BIN" ] && command -v script > /dev/null 2>&1 && script -qec true /dev/null > /dev/null 2>&1; then
     sed "s|^dir = .*|dir = $T/bend_pty|" "$T/bend.ini" > "$T/bend_pty.ini"
     if script -qec "OMP_NUM_THREADS=1 '$BIN' run '$T/bend_pty.ini'" /dev/null > "$T/pty.out" 2>&1 \
        && grep -q ' s left' "$T/pty.out" && grep -q 'relax: L-BFGS iteration 1 ' "$T/pty.out"; then
@@ -317,7 +317,7 @@ if [ -x "$BIN" ] && command -v script > /dev/null 2>&1; then
         ok "on a pipe: log lines, no progress lines"
     else fail "on a pipe: progress lines, or no relaxation log line"; fi
 else
-    echo "skip: no tubepath binary or no script(1) for the progress lines"
+    echo "skip: no tubepath binary, or no script(1) with a pseudo-terminal, for the progress lines"
 fi
 
 # ---- corrupt and missing inputs ------------------------------------------------------------
