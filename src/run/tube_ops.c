@@ -156,9 +156,6 @@ tp_cont_ops tp_tube_ops(tube_ctx *t)
     return o;
 }
 
-/* A stop signal (SIGINT, SIGTERM) during a relaxation: it can run for an
- * hour on a fine mesh, so it stops at its next iteration and the error
- * travels up to the bending loop, which stops the run there (bend.c). */
 /* A relaxation's progress on a terminal (issue 5: a long run shows its
  * progress): at 113k vertices one L-BFGS descent runs for 30 - 50 minutes,
  * during which the bending progress line would stand still. One line,
@@ -183,19 +180,26 @@ static void relax_progress(void *ctx, int iter, double energy, double frms)
             energy, now - l->t0);
 }
 
-static void relax_line_start(relax_line *l, const char *solver, tp_solve_opts *o)
+/* One descent of the relaxation, tp_lbfgs or tp_newton (the same
+ * signature), timed under `timer`, with its progress line. */
+typedef int (*descent_fn)(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
+static int descend(tp_run *r, descent_fn f, const char *solver, const char *timer, double *x, tp_solve_opts o,
+                   tp_solve_stats *st)
 {
-    *l = (relax_line){ .solver = solver, .t0 = tp_wtime() };
-    const int on = tp_log_level == 1 && isatty(STDERR_FILENO);
-    o->progress = on ? relax_progress : NULL;
-    o->progress_ctx = on ? l : NULL;
+    relax_line l = { .solver = solver, .t0 = tp_wtime() };
+    if (tp_log_level == 1 && isatty(STDERR_FILENO)) {
+        o.progress = relax_progress;
+        o.progress_ctx = &l;
+    }
+    int rc = f(r->model, r->H, x, &o, st);
+    tp_time_add(timer, tp_wtime() - l.t0);
+    if (l.shown) fprintf(stderr, "\r%100s\r", "");
+    return rc;
 }
 
-static void relax_line_end(const relax_line *l)
-{
-    if (l->shown) fprintf(stderr, "\r%100s\r", "");
-}
-
+/* A stop signal (SIGINT, SIGTERM) during a relaxation: it can run for an
+ * hour on a fine mesh, so it stops at its next iteration and the error
+ * travels up to the bending loop, which stops the run there (bend.c). */
 static int interrupted(const char *solver, int iter)
 {
     tp_error_set(TP_ERR_INTERRUPTED, "relaxation interrupted by signal %d after %d %s iterations", (int)tp_stop_signal,
@@ -248,12 +252,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
             tp_solve_opts ol = o;
             ol.maxiter = 40 * r->cs.maxiter;
             ol.flip = r->cs.relax_precond == TP_PRECOND_FLIP;
-            relax_line line;
-            relax_line_start(&line, "L-BFGS", &ol);
-            t0 = tp_wtime();
-            rc = tp_lbfgs(r->model, r->H, x, &ol, &st);
-            tp_time_add("relax.lbfgs", tp_wtime() - t0);
-            relax_line_end(&line);
+            rc = descend(r, tp_lbfgs, "L-BFGS", "relax.lbfgs", x, ol, &st);
             tp_log(1, "  relax: %d L-BFGS iterations (%d factorizations, %d shifted, %d step doublings), "
                       "rms force %.3e (%s)\n",
                    st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
@@ -280,13 +279,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         }
         if (neg == 0) {
             newton = 1;
-            relax_line line;
-            tp_solve_opts on = o;
-            relax_line_start(&line, "shifted-Newton", &on);
-            t0 = tp_wtime();
-            rc = tp_newton(r->model, r->H, x, &on, &st);
-            tp_time_add("relax.newton", tp_wtime() - t0);
-            relax_line_end(&line);
+            rc = descend(r, tp_newton, "shifted-Newton", "relax.newton", x, o, &st);
             tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
                       "fixed vertex's reaction %.2e (%s)\n",
                    st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
