@@ -39,7 +39,9 @@
  * a constraint whose reaction is the lattice's torque; H + ks r r^T is that
  * gradient's Jacobian but for terms of the order of g.r. Energy
  * minimisers (solve/) still see the whole gradient: they descend along r
- * too, and their end is polished by the continuation's Newton.
+ * too, and their end is polished by the continuation's Newton. A
+ * relaxation's minimisers stop on the force modulo the roll
+ * (solve.h, opts.unroll), the one that polish solves for.
  *
  * Failure modes: a zero or non-finite generator (degenerate state) gives
  * TP_ERR_NUMERIC; allocation failure TP_ERR_NOMEM.

@@ -235,6 +235,12 @@ int tp_tube_relax(void *ctx, double *x, double lam)
     o.xtol = r->cs.xtol;
     o.maxiter = 10 * r->cs.maxiter;
     o.expand = 1;
+    /* They stop on the force modulo the roll, the one the polish and the
+     * continuation solve for (tp_stop_force, solve.h; model/gauge.c): on an
+     * asymmetric state the lattice's roll torque holds the whole force
+     * above ftol, and the Newton finish drifted along the roll to its cap
+     * (test_collapse's scene: 50 iterations at 3.217e-9). */
+    o.unroll = 1;
     /* A minimiser can still converge to a saddle (approaching it along its
      * stable manifold), or stop below ftol on the unstable slope of a valley
      * so flat that the force is that small there. Then step off along the
@@ -254,8 +260,8 @@ int tp_tube_relax(void *ctx, double *x, double lam)
             ol.flip = r->cs.relax_precond == TP_PRECOND_FLIP;
             rc = descend(r, tp_lbfgs, "L-BFGS", "relax.lbfgs", x, ol, &st);
             tp_log(1, "  relax: %d L-BFGS iterations (%d factorizations, %d shifted, %d step doublings), "
-                      "rms force %.3e (%s)\n",
-                   st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, tp_reason_name(st.reason));
+                      "rms force %.3e (modulo the roll %.3e) (%s)\n",
+                   st.iter, st.nfactor, st.nshift, st.nexpand, st.frms, st.fstop, tp_reason_name(st.reason));
             if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("L-BFGS", st.iter); break; }
             if (rc) break;
             /* A converged L-BFGS end that is already stable is the minimum:
@@ -269,6 +275,7 @@ int tp_tube_relax(void *ctx, double *x, double lam)
              * lowest eigenvalue -1e-8, inside the valley). An end that did
              * not converge goes on to shifted Newton. */
             if (st.reason == TP_CONVERGED) {
+                if (!(st.frms < ol.ftol)) tp_count("relax.stopped_modulo_roll", 1);
                 if ((rc = tp_cont_count_negative(&ops, x, lam, 1, &ev, v, &got, &neg)) != TP_OK) break;
                 if (neg == 0) {
                     tp_count("relax.lbfgs_stable", 1);
@@ -280,11 +287,12 @@ int tp_tube_relax(void *ctx, double *x, double lam)
         if (neg == 0) {
             newton = 1;
             rc = descend(r, tp_newton, "shifted-Newton", "relax.newton", x, o, &st);
-            tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e, "
-                      "fixed vertex's reaction %.2e (%s)\n",
-                   st.iter, st.nshift, st.nexpand, st.frms, st.ffix, tp_reason_name(st.reason));
+            tp_log(1, "  relax: %d shifted-Newton iterations (%d shifted, %d step doublings), rms force %.3e "
+                      "(modulo the roll %.3e), fixed vertex's reaction %.2e (%s)\n",
+                   st.iter, st.nshift, st.nexpand, st.frms, st.fstop, st.ffix, tp_reason_name(st.reason));
             if (!rc && st.reason == TP_INTERRUPTED) { rc = interrupted("shifted Newton", st.iter); break; }
             if (rc || st.reason != TP_CONVERGED) break;
+            if (!(st.frms < o.ftol)) tp_count("relax.stopped_modulo_roll", 1);
             /* Counted as the switch counts its candidates (stability.c): a
              * state the floor-shifted inertia calls stable can still have an
              * eigenvalue in (-s, 0), a saddle the shifted Newton cannot leave

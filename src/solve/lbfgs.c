@@ -36,7 +36,8 @@
  * and no vertex moves more than a quarter of the mean edge (TP_EXPAND_STEEP).
  *
  * Stopping: the criteria of solve.h (force below ftol and the last step
- * below xtol, or a force below ftol that stopped falling), TP_MAXITER, or
+ * below xtol, or a force below ftol that stopped falling; with opts.unroll
+ * the force modulo the roll, tp_stop_force), TP_MAXITER, or
  * TP_LINESEARCH_FAILED right after a refactorization. It gives no stability
  * information: a caller that needs a minimum finishes with Newton, whose
  * first factorization tests H (tube_ops.c).
@@ -171,6 +172,9 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     st->ngrad++;
     for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
     st->reason = TP_MAXITER;
+    double fs = 0; /* the stopping test's force at x (tp_stop_force; ge is its scratch outside the line search) */
+    if ((rc = tp_stop_force(M, o, fv, x, g, ge, &fs)) != TP_OK) goto done;
+    st->fstop = fs;
     int since = -1; /* iterations since P was factored; -1: factor now */
     double last_step = 0; /* the last accepted step's RMS per vertex */
     for (int it = 0; it < o->maxiter; it++) {
@@ -240,7 +244,10 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         st->frms = ft;
         if (mu > st->shift_max) st->shift_max = mu;
         tp_count("lbfgs.iter", 1);
-        if (ft < o->ftol && (a * xrms < o->xtol || ft > 0.5 * frms)) {
+        const double fs_prev = fs;
+        if ((rc = tp_stop_force(M, o, fv, x, g, ge, &fs)) != TP_OK) break;
+        st->fstop = fs;
+        if (fs < o->ftol && (a * xrms < o->xtol || fs > 0.5 * fs_prev)) {
             st->reason = TP_CONVERGED;
             break;
         }

@@ -94,6 +94,22 @@ double tp_rms_free(const double *g, int nv, int fv, double *ffix)
     return sqrt(s / nv);
 }
 
+int tp_stop_force(tp_model *M, const tp_solve_opts *o, int fv, const double *x, const double *g, double *buf,
+                  double *f)
+{
+    const int nv = tp_model_mesh(M)->nv;
+    if (!o->unroll) {
+        *f = tp_rms_free(g, nv, fv, NULL);
+        return TP_OK;
+    }
+    memcpy(buf, g, sizeof(double) * 3 * nv);
+    for (int c = 0; c < 3; c++) buf[3 * fv + c] = 0;
+    int rc = tp_model_unroll(M, x, fv, buf);
+    if (rc) return rc;
+    *f = tp_rms_free(buf, nv, fv, NULL);
+    return TP_OK;
+}
+
 static double dot(const double *a, const double *b, int n)
 {
     double s = 0;
@@ -213,8 +229,9 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     double *xt = tp_malloc(sizeof(double) * n), *gt = tp_malloc(sizeof(double) * n);
     double *xe = o->expand ? tp_malloc(sizeof(double) * n) : NULL;
     double *ge = o->expand ? tp_malloc(sizeof(double) * n) : NULL;
-    if (!g || !dx || !xt || !gt || (o->expand && (!xe || !ge))) {
-        free(g); free(dx); free(xt); free(gt); free(xe); free(ge);
+    double *gu = o->unroll ? tp_malloc(sizeof(double) * n) : NULL;
+    if (!g || !dx || !xt || !gt || (o->expand && (!xe || !ge)) || (o->unroll && !gu)) {
+        free(g); free(dx); free(xt); free(gt); free(xe); free(ge); free(gu);
         return TP_ERR_NOMEM;
     }
     memset(st, 0, sizeof *st);
@@ -225,6 +242,9 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
     double E = tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
     st->reason = TP_MAXITER;
+    double fs = 0; /* the stopping test's force at x (tp_stop_force) */
+    if ((rc = tp_stop_force(M, o, fv, x, g, gu, &fs)) != TP_OK) goto done;
+    st->fstop = fs;
     for (int it = 0; it < o->maxiter; it++) {
         double frms = tp_rms_free(g, m->nv, fv, &st->ffix);
         st->energy = E;
@@ -272,13 +292,16 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         st->frms = ft;
         st->ffix = fixed_force(gt, fv);
         tp_count("newton.iter", 1);
-        /* Both criteria on the iterate just reached: its force, and the size
-         * of the correction that led to it (a force below tolerance reached
-         * by a large step gets one more, small, step). A force below
-         * tolerance that stopped decreasing is the round-off floor, or a
-         * soft mode along which Newton stalls (src/cont/cont.h; counted
-         * "newton.stalled"). */
-        if (ft < o->ftol && (a * xrms < o->xtol || ft > 0.5 * frms)) {
+        /* Both criteria on the iterate just reached: its force (modulo the
+         * roll with opts.unroll), and the size of the correction that led
+         * to it (a force below tolerance reached by a large step gets one
+         * more, small, step). A force below tolerance that stopped
+         * decreasing is the round-off floor, or a soft mode along which
+         * Newton stalls (src/cont/cont.h; counted "newton.stalled"). */
+        const double fs_prev = fs;
+        if ((rc = tp_stop_force(M, o, fv, x, g, gu, &fs)) != TP_OK) break;
+        st->fstop = fs;
+        if (fs < o->ftol && (a * xrms < o->xtol || fs > 0.5 * fs_prev)) {
             if (!(a * xrms < o->xtol)) tp_count("newton.stalled", 1);
             st->reason = TP_CONVERGED;
             break;
@@ -286,7 +309,8 @@ int tp_newton(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_sol
         tp_log(2, "  newton %3d  E %.15g  frms %.3e  step %.3e  a %.3g  shift %.2g  ls %d\n", it + 1, E, ft, a * xrms, a, mu, st->nls);
         if (o->progress) o->progress(o->progress_ctx, it + 1, E, ft);
     }
+done:
     tp_time_add("newton", tp_wtime() - t0);
-    free(g); free(dx); free(xt); free(gt); free(xe); free(ge);
+    free(g); free(dx); free(xt); free(gt); free(xe); free(ge); free(gu);
     return rc;
 }

@@ -33,6 +33,8 @@ typedef struct tp_solve_opts {
                             the energy keeps falling (newton.c; relaxations through a snap) */
     int flip;            /* L-BFGS: P flips H's negative curvatures where H + shift0 I is not
                             definite, instead of shifting every direction (lbfgs.c) */
+    int unroll;          /* Newton, L-BFGS: the stopping test reads the force modulo the roll
+                            (tp_stop_force below); the descent still moves along it */
     const volatile int *stop; /* non-NULL: stop with TP_INTERRUPTED before an iteration once *stop
                                  is nonzero (a signal's flag: relaxations run for up to an hour) */
     void (*progress)(void *ctx, int iter, double energy, double frms); /* non-NULL: called after
@@ -46,6 +48,8 @@ typedef struct tp_solve_stats {
     int iter;            /* iterations done */
     double energy, frms, xrms;
     double ffix;         /* |force| on the fixed vertex: the pin's reaction (not in frms) */
+    double fstop;        /* the force the last stopping test read: frms, or with opts.unroll
+                            frms modulo the roll */
     int nfactor, nshift; /* factorizations; iterations that needed a shift */
     double shift_max;    /* largest shift used (0 if none) */
     int nls;             /* line-search backtracks */
@@ -58,6 +62,19 @@ double tp_rms_per_vertex(const double *g, int nv);
 /* The same over the free vertices (all but fv, still divided by nv: the
  * convergence measure above); *ffix (may be NULL) gets |g_fv|. */
 double tp_rms_free(const double *g, int nv, int fv, double *ffix);
+
+/* The free RMS force the stopping test reads, in *f: that of g, or with
+ * o->unroll that of g modulo the roll at x (tp_model_unroll, model/gauge.c;
+ * buf: 3 nv doubles of scratch). On an asymmetric state the lattice leaves
+ * a roll torque g.r that no descent balances: the step along the roll is
+ * g.r / ks and leaves g.r as it was, so a test on the whole force holds a
+ * minimiser at its cap, drifting (test_collapse's scene: 50 shifted-Newton
+ * iterations at a free force of 3.217e-9 against ftol 1e-9, the energy
+ * falling 9e-14 an iteration). The continuation seeks equilibria modulo
+ * the roll; a relaxation that stops on the same force hands it a state its
+ * polish accepts. Errors: those of tp_model_unroll. */
+int tp_stop_force(tp_model *M, const tp_solve_opts *o, int fv, const double *x, const double *g, double *buf,
+                  double *f);
 
 /* Newton on the free coordinates: H dx = -g with a fresh factorization each
  * iteration, backtracking line search on the energy (Armijo), switching to
