@@ -13,7 +13,9 @@
  *  - SIGTERM during a branch switch, in the known branch's reference and in
  *    a relaxation, and during an event's location stops the run there (not
  *    after the event), and the resume repeats the event to the rows of an
- *    uninterrupted run.
+ *    uninterrupted run;
+ *  - the writer keeps the checkpoint before the last, and --resume
+ *    --previous repeats the last step from it to the same rows.
  * "The same": every column to 1e-10 relative, where energy columns are
  * relative to the total energy (a term that vanishes to round-off, such as
  * the aligned lids' E_cm ~ 1e-33, carries no digits of its own), except
@@ -462,6 +464,69 @@ static void test_ckpt_exact(void **s)
     cJSON_Delete(r.summary);
 }
 
+/* The writer keeps the checkpoint before the last as checkpoint.prev.json
+ * (checkpoint.h): none after the first write; after the second it reads
+ * back as the first, whole (its .bin is the slot the second did not
+ * touch), and checkpoint.json as the second. */
+static void test_ckpt_previous(void **s)
+{
+    assert_int_equal(system("rm -rf build/test-runs/ckpt-prev && mkdir -p build/test-runs/ckpt-prev"), 0);
+    tp_mesh m = { .nv = 1 };
+    tp_run r = { .mesh = &m, .H = NULL, .summary = cJSON_CreateObject(), .ckpt_slot = -1 };
+    snprintf(r.dir, sizeof r.dir, "build/test-runs/ckpt-prev");
+    tp_ckpt ck = { .step = 3, .nrows = 4, .lam = 0.1, .tl = 0.5, .w = 0.01, .ds = 0.02, .R_p = 1, .L_p = 3, .p = 0.1 };
+    snprintf(ck.label, sizeof ck.label, "fundamental");
+    double x[3] = { 0.1, 0.2, 0.3 }, tx[3] = { 1, 0, 0 }, warm[3] = { 0, 1, 0 };
+    assert_int_equal(tp_ckpt_write(&r, &ck, x, tx, warm), TP_OK);
+    assert_int_not_equal(access("build/test-runs/ckpt-prev/checkpoint.prev.json", F_OK), 0);
+    ck.step = 4;
+    ck.nrows = 5;
+    ck.lam = 0.2;
+    double x2[3] = { 0.4, 0.5, 0.6 };
+    assert_int_equal(tp_ckpt_write(&r, &ck, x2, tx, warm), TP_OK);
+    tp_ckpt back;
+    double xb[9];
+    void *sum = NULL;
+    assert_int_equal(tp_ckpt_read_from(r.dir, "checkpoint.prev.json", 1, &back, xb, xb + 3, xb + 6, &sum), TP_OK);
+    assert_int_equal(back.step, 3);
+    assert_true(back.lam == 0.1 && xb[0] == 0.1 && xb[2] == 0.3);
+    cJSON_Delete(sum);
+    assert_int_equal(tp_ckpt_read(r.dir, 1, &back, xb, xb + 3, xb + 6, &sum), TP_OK);
+    assert_int_equal(back.step, 4);
+    assert_true(back.lam == 0.2 && xb[0] == 0.4 && xb[2] == 0.6);
+    cJSON_Delete(sum);
+    cJSON_Delete(r.summary);
+}
+
+/* tubepath run --resume DIR --previous: a finished run resumed from the
+ * checkpoint before its last repeats its last step, to the rows of the
+ * uninterrupted run (resume-a, test_sigkill_resume's); without a previous
+ * checkpoint the resume is refused (exit status 2) and checkpoint.json is
+ * left as it was. */
+static void test_resume_previous(void **s)
+{
+    const char *a = "build/test-runs/resume-a", *d = "build/test-runs/resume-prev";
+    if (rows_of(a) < 6) assert_int_equal(run_here(a, 0), 0);
+    assert_int_equal(run_here(d, 0), 0);
+    const long n = ckpt_rows(d);
+    assert_true(n >= 6);
+    const char *pj = tu_read_file("build/test-runs/resume-prev/checkpoint.prev.json");
+    const char *nr = strstr(pj, "\"nrows\":");
+    assert_non_null(nr);
+    assert_int_equal(strtol(nr + 8, NULL, 10), n - 1);
+    tp_run_flags fl = { .previous = 1 };
+    assert_int_equal(tp_run_resume(d, &fl), 0);
+    same_rows(a, d);
+    assert_int_equal(ckpt_rows(d), n);
+    /* the resumed run kept its own previous again */
+    assert_int_equal(access("build/test-runs/resume-prev/checkpoint.prev.json", F_OK), 0);
+    assert_int_equal(remove("build/test-runs/resume-prev/checkpoint.prev.json"), 0);
+    char *before = strdup(tu_read_file("build/test-runs/resume-prev/checkpoint.json"));
+    assert_int_equal(tp_run_resume(d, &fl), 2);
+    assert_string_equal(tu_read_file("build/test-runs/resume-prev/checkpoint.json"), before);
+    free(before);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -472,6 +537,8 @@ int main(void)
         cmocka_unit_test(test_sigterm_in_switch),
         cmocka_unit_test(test_sigterm_in_location),
         cmocka_unit_test(test_ckpt_exact),
+        cmocka_unit_test(test_ckpt_previous),
+        cmocka_unit_test(test_resume_previous),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

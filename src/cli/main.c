@@ -31,7 +31,9 @@ static void usage(FILE *f)
             "tubepath %s - path following for pressurized tubes under bending\n\n"
             "usage:\n"
             "  tubepath run CASE.ini [--set section.key=value]... [--force] [--profile] [--quiet|--verbose]\n"
-            "  tubepath run --resume RUN_DIR      continue an interrupted bending run from its checkpoint\n"
+            "  tubepath run --resume RUN_DIR [--previous]\n"
+            "                                     continue an interrupted bending run from its checkpoint\n"
+            "                                     (--previous: from the one before it)\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
             "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
@@ -60,6 +62,7 @@ static int cmd_run(int argc, char **argv)
         } else if (!strncmp(a, "--set=", 6)) sets[nsets++] = a + 6;
         else if (!strcmp(a, "--force")) fl.force = 1;
         else if (!strcmp(a, "--profile")) fl.profile = 1;
+        else if (!strcmp(a, "--previous")) fl.previous = 1;
         else if (!strcmp(a, "--resume")) {
             if (i + 1 >= argc) { fprintf(stderr, "tubepath run: --resume needs a run directory\n"); free(sets); return 2; }
             resume = argv[++i];
@@ -69,6 +72,11 @@ static int cmd_run(int argc, char **argv)
         else if (a[0] == '-') { fprintf(stderr, "tubepath run: unknown option '%s'\n", a); free(sets); return 2; }
         else if (!file) file = a;
         else { fprintf(stderr, "tubepath run: more than one case file ('%s', '%s')\n", file, a); free(sets); return 2; }
+    }
+    if (fl.previous && !resume) {
+        fprintf(stderr, "tubepath run: --previous goes with --resume RUN_DIR\n");
+        free(sets);
+        return 2;
     }
     if (resume) {
         if (file || nsets) {

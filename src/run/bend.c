@@ -52,6 +52,7 @@
  * the measured ones (E t R^2, E t); curvatures and angles carry no modulus.
  */
 #include <cjson/cJSON.h>
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -839,9 +840,26 @@ int tp_scene_bend(tp_run *r)
         ck_tx = tp_malloc(sizeof(double) * n3);
         ck_warm = tp_malloc(sizeof(double) * n3);
         if (!ck_tx || !ck_warm) { free(ck_tx); free(ck_warm); return TP_ERR_NOMEM; }
-        if ((rc = tp_ckpt_read(r->dir, r->mesh->nv, &ck, r->x, ck_tx, ck_warm, (void **)&saved)) != TP_OK) {
+        const char *json = r->flags.previous ? "checkpoint.prev.json" : "checkpoint.json";
+        if ((rc = tp_ckpt_read_from(r->dir, json, r->mesh->nv, &ck, r->x, ck_tx, ck_warm, (void **)&saved)) != TP_OK) {
             free(ck_tx); free(ck_warm);
             return rc;
+        }
+        /* --previous: the pair read is whole, and it becomes the last (one
+         * rename; the later checkpoint is dropped, as asked, and its rows
+         * are truncated below as any resume truncates them). The next
+         * checkpoint then goes to the later one's slot (checkpoint.h). */
+        if (r->flags.previous) {
+            char pp[1200], pc[1200];
+            snprintf(pp, sizeof pp, "%s/checkpoint.prev.json", r->dir);
+            snprintf(pc, sizeof pc, "%s/checkpoint.json", r->dir);
+            if (rename(pp, pc) != 0) {
+                tp_error_set(TP_ERR_IO, "--resume --previous: cannot move %s to %s: %s", pp, pc, strerror(errno));
+                free(ck_tx); free(ck_warm);
+                cJSON_Delete(saved);
+                return TP_ERR_IO;
+            }
+            tp_log(1, "tubepath: resuming from the checkpoint before the last (step %d)\n", ck.step);
         }
         if (r->H && (rc = tp_hess_memory_set(r->H, &ck.hm)) != TP_OK) {
             char msg[512];

@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* resume_read.c: FNV-1a 64 over three arrays of nbytes each. */
 
@@ -83,6 +84,23 @@ static cJSON *exact_number(double v)
 }
 static void add_exact(cJSON *j, const char *key, double v) { cJSON_AddItemToObject(j, key, exact_number(v)); }
 
+/* checkpoint.json (if any) hard-linked as checkpoint.prev.json, atomically:
+ * linked to a temporary name, which is renamed over the old one (checkpoint.h). */
+static int keep_previous(tp_run *r)
+{
+    char cur[1200], tmp[1200], prev[1200];
+    int rc = tp_run_path(r, "checkpoint.json", cur, sizeof cur);
+    if (!rc) rc = tp_run_path(r, "checkpoint.prev.json.tmp", tmp, sizeof tmp);
+    if (!rc) rc = tp_run_path(r, "checkpoint.prev.json", prev, sizeof prev);
+    if (rc) return rc;
+    if (access(cur, F_OK) != 0) return TP_OK; /* the run's first checkpoint */
+    if ((unlink(tmp) != 0 && errno != ENOENT) || link(cur, tmp) != 0 || rename(tmp, prev) != 0) {
+        tp_error_set(TP_ERR_IO, "%s: cannot keep the previous checkpoint as %s: %s", cur, prev, strerror(errno));
+        return TP_ERR_IO;
+    }
+    return TP_OK;
+}
+
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm)
 {
     const size_t n = 3 * (size_t)r->mesh->nv;
@@ -95,7 +113,8 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     if (r->ckpt_slot < 0) r->ckpt_slot = current_slot(r);
     const int slot = !r->ckpt_slot;
     const char *bin = slot ? "checkpoint.1.bin" : "checkpoint.0.bin";
-    int rc = tp_run_path(r, bin, p, sizeof p);
+    int rc = keep_previous(r);
+    if (!rc) rc = tp_run_path(r, bin, p, sizeof p);
     if (!rc) rc = tp_write_atomic(p, fill_bin, &b);
     if (rc) return rc;
     const void *const part[3] = { x, tx, warm };

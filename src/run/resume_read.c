@@ -246,12 +246,18 @@ static int check_bin(const char *sb, size_t lb, size_t n, const char *pb, const 
 
 int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, double *warm, void **summary)
 {
+    return tp_ckpt_read_from(dir, "checkpoint.json", nv, ck, x, tx, warm, summary);
+}
+
+int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, double *x, double *tx, double *warm,
+                      void **summary)
+{
     if (nv < 1) {
         tp_error_set(TP_ERR_INTERNAL, "tp_ckpt_read: mesh of %d vertices", nv);
         return TP_ERR_INTERNAL;
     }
     char pj[1200], pb[1200];
-    snprintf(pj, sizeof pj, "%s/checkpoint.json", dir);
+    snprintf(pj, sizeof pj, "%s/%s", dir, json);
     snprintf(pb, sizeof pb, "%s/checkpoint.bin", dir);
     size_t lj, lb = 0;
     char *sj = slurp(pj, &lj);

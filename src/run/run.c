@@ -398,6 +398,15 @@ int tp_run_resume(const char *dir, const tp_run_flags *fl)
         tp_error_set(TP_ERR_INPUT, "--resume %s: no checkpoint.json there (only bending runs write checkpoints)", dir);
         rc = TP_ERR_INPUT;
     }
+    if (!rc && fl->previous) {
+        snprintf(p, sizeof p, "%s/checkpoint.prev.json", dir);
+        if (stat(p, &sb) != 0) {
+            tp_error_set(TP_ERR_INPUT, "--resume %s --previous: no checkpoint.prev.json there (the run has written "
+                                       "one checkpoint only, or was written before tubepath kept the previous one)",
+                         dir);
+            rc = TP_ERR_INPUT;
+        }
+    }
     snprintf(p, sizeof p, "%s/RUNNING", dir);
     FILE *f = rc ? NULL : fopen(p, "w");
     if (!rc && !f) {

@@ -34,6 +34,7 @@
 typedef struct tp_run_flags {
     int force;    /* move an existing run directory aside */
     int profile;  /* print every counter and timer of each phase */
+    int previous; /* tp_run_resume: from the checkpoint before the last (checkpoint.h) */
 } tp_run_flags;
 
 typedef struct tp_run {
