@@ -84,21 +84,22 @@ static cJSON *exact_number(double v)
 }
 static void add_exact(cJSON *j, const char *key, double v) { cJSON_AddItemToObject(j, key, exact_number(v)); }
 
-/* checkpoint.json (if any) hard-linked as checkpoint.prev.json, atomically:
- * linked to a temporary name, which is renamed over the old one (checkpoint.h). */
+/* checkpoint.json (if any) copied to checkpoint.prev.json, atomically
+ * (checkpoint.h). A copy rather than a link: any file system takes it, and
+ * the .json is small beside the .bin. */
 static int keep_previous(tp_run *r)
 {
-    char cur[1200], tmp[1200], prev[1200];
+    char cur[1200], prev[1200];
     int rc = tp_run_path(r, "checkpoint.json", cur, sizeof cur);
-    if (!rc) rc = tp_run_path(r, "checkpoint.prev.json.tmp", tmp, sizeof tmp);
     if (!rc) rc = tp_run_path(r, "checkpoint.prev.json", prev, sizeof prev);
     if (rc) return rc;
     if (access(cur, F_OK) != 0) return TP_OK; /* the run's first checkpoint */
-    if ((unlink(tmp) != 0 && errno != ENOENT) || link(cur, tmp) != 0 || rename(tmp, prev) != 0) {
-        tp_error_set(TP_ERR_IO, "%s: cannot keep the previous checkpoint as %s: %s", cur, prev, strerror(errno));
-        return TP_ERR_IO;
-    }
-    return TP_OK;
+    size_t n;
+    char *b = tp_ckpt_slurp(cur, &n);
+    if (!b) return tp_error_code();
+    rc = tp_write_text_atomic(prev, b);
+    free(b);
+    return rc;
 }
 
 int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *tx, const double *warm)

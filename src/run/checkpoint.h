@@ -11,11 +11,11 @@
  * summary built so far). A run killed at any moment, even
  * between the two writes, leaves a consistent pair: the .json only ever
  * names a complete .bin, which the next checkpoint does not overwrite.
- * Before the .bin, checkpoint.json is hard-linked as checkpoint.prev.json
- * (a link to a temporary name, then a rename): the previous pair, whose
+ * Before the .bin, checkpoint.json is copied to checkpoint.prev.json
+ * (atomically, as every file here): the previous pair, whose
  * .bin is the one slot the new state does not touch, stays whole until
  * the next checkpoint, and `tubepath run --resume DIR --previous` resumes
- * from it (a kill between the link and the new .json leaves the two
+ * from it (a kill between the copy and the new .json leaves the two
  * names on the same checkpoint: --previous then repeats the last step
  * from there).
  * `tubepath run --resume DIR` reads the case from DIR/case.json, the pair,
@@ -63,6 +63,9 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
  * .bin to its .json (resume_read.c; the writer uses it too). */
 unsigned long long tp_ckpt_hash(const void *const part[3], size_t nbytes);
 int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, double *warm, void **summary);
+/* The whole file, NUL-terminated (the terminator is not counted in *len);
+ * NULL with the error set (TP_ERR_INPUT when it cannot be opened). */
+char *tp_ckpt_slurp(const char *path, size_t *len);
 /* The same from DIR/json (checkpoint.prev.json for --resume --previous). */
 int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, double *x, double *tx, double *warm,
                       void **summary);

@@ -45,8 +45,7 @@ unsigned long long tp_ckpt_hash(const void *const part[3], size_t nbytes)
     return h;
 }
 
-/* The whole file, NUL-terminated (the terminator is not counted in *len). */
-static char *slurp(const char *path, size_t *len)
+char *tp_ckpt_slurp(const char *path, size_t *len)
 {
     FILE *f = fopen(path, "rb");
     if (!f) { tp_error_set(TP_ERR_INPUT, "%s: cannot open: %s", path, strerror(errno)); return NULL; }
@@ -260,7 +259,7 @@ int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, do
     snprintf(pj, sizeof pj, "%s/%s", dir, json);
     snprintf(pb, sizeof pb, "%s/checkpoint.bin", dir);
     size_t lj, lb = 0;
-    char *sj = slurp(pj, &lj);
+    char *sj = tp_ckpt_slurp(pj, &lj);
     if (!sj) return tp_error_code();
     cJSON *j = cJSON_ParseWithLength(sj, lj);
     free(sj);
@@ -282,7 +281,7 @@ int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, do
         }
     }
     const size_t n = 3 * (size_t)nv;
-    char *sb = rc ? NULL : slurp(pb, &lb);
+    char *sb = rc ? NULL : tp_ckpt_slurp(pb, &lb);
     if (!rc && !sb) rc = tp_error_code();
     if (!rc) rc = check_bin(sb, lb, n, pb, pj, cJSON_GetObjectItem(j, "bin_checksum")->valuestring);
     if (!rc) {
@@ -344,7 +343,7 @@ int tp_case_json_read(const char *dir, tp_case *c)
     char p[1200];
     snprintf(p, sizeof p, "%s/case.json", dir);
     size_t n;
-    char *s = slurp(p, &n);
+    char *s = tp_ckpt_slurp(p, &n);
     if (!s) return tp_error_code();
     cJSON *j = cJSON_ParseWithLength(s, n);
     free(s);
@@ -401,7 +400,7 @@ int tp_csv_truncate(const char *path, long nrows)
         return TP_ERR_INTERNAL;
     }
     size_t n;
-    char *s = slurp(path, &n);
+    char *s = tp_ckpt_slurp(path, &n);
     if (!s) return tp_error_code();
     long lines = 0;
     size_t cut = 0;
@@ -427,7 +426,7 @@ int tp_events_read(const char *path, int nevent, void **events)
         return TP_ERR_INPUT;
     }
     size_t n;
-    char *sj = slurp(path, &n);
+    char *sj = tp_ckpt_slurp(path, &n);
     if (!sj) return tp_error_code();
     cJSON *j = cJSON_ParseWithLength(sj, n);
     free(sj);
