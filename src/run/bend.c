@@ -840,7 +840,7 @@ int tp_scene_bend(tp_run *r)
         ck_tx = tp_malloc(sizeof(double) * n3);
         ck_warm = tp_malloc(sizeof(double) * n3);
         if (!ck_tx || !ck_warm) { free(ck_tx); free(ck_warm); return TP_ERR_NOMEM; }
-        const char *json = r->flags.previous ? "checkpoint.prev.json" : "checkpoint.json";
+        const char *json = r->flags.previous ? TP_CKPT_PREV : "checkpoint.json";
         if ((rc = tp_ckpt_read_from(r->dir, json, r->mesh->nv, &ck, r->x, ck_tx, ck_warm, (void **)&saved)) != TP_OK) {
             free(ck_tx); free(ck_warm);
             return rc;
@@ -851,13 +851,16 @@ int tp_scene_bend(tp_run *r)
          * checkpoint then goes to the later one's slot (checkpoint.h). */
         if (r->flags.previous) {
             char pp[1200], pc[1200];
-            snprintf(pp, sizeof pp, "%s/checkpoint.prev.json", r->dir);
-            snprintf(pc, sizeof pc, "%s/checkpoint.json", r->dir);
-            if (rename(pp, pc) != 0) {
+            rc = tp_run_path(r, TP_CKPT_PREV, pp, sizeof pp);
+            if (!rc) rc = tp_run_path(r, "checkpoint.json", pc, sizeof pc);
+            if (!rc && rename(pp, pc) != 0) {
                 tp_error_set(TP_ERR_IO, "--resume --previous: cannot move %s to %s: %s", pp, pc, strerror(errno));
+                rc = TP_ERR_IO;
+            }
+            if (rc) {
                 free(ck_tx); free(ck_warm);
                 cJSON_Delete(saved);
-                return TP_ERR_IO;
+                return rc;
             }
             tp_log(1, "tubepath: resuming from the checkpoint before the last (step %d)\n", ck.step);
         }

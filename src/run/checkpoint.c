@@ -91,7 +91,7 @@ static int keep_previous(tp_run *r)
 {
     char cur[1200], prev[1200];
     int rc = tp_run_path(r, "checkpoint.json", cur, sizeof cur);
-    if (!rc) rc = tp_run_path(r, "checkpoint.prev.json", prev, sizeof prev);
+    if (!rc) rc = tp_run_path(r, TP_CKPT_PREV, prev, sizeof prev);
     if (rc) return rc;
     if (access(cur, F_OK) != 0) return TP_OK; /* the run's first checkpoint */
     size_t n;

@@ -66,7 +66,9 @@ int tp_ckpt_read(const char *dir, int nv, tp_ckpt *ck, double *x, double *tx, do
 /* The whole file, NUL-terminated (the terminator is not counted in *len);
  * NULL with the error set (TP_ERR_INPUT when it cannot be opened). */
 char *tp_ckpt_slurp(const char *path, size_t *len);
-/* The same from DIR/json (checkpoint.prev.json for --resume --previous). */
+/* The checkpoint before the last (above), the file --resume --previous reads. */
+#define TP_CKPT_PREV "checkpoint.prev.json"
+/* The same from DIR/json (TP_CKPT_PREV for --resume --previous). */
 int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, double *x, double *tx, double *warm,
                       void **summary);
 /* Writes DIR/case.json (every key's value) at the start of a run, and reads

@@ -1,6 +1,7 @@
 /* run.c - the life of a run (run.h): directory, set-up, solver dispatch,
  * report. */
 #include "run/run.h"
+#include "run/checkpoint.h"
 
 #include "analysis/surface.h"
 
@@ -399,9 +400,9 @@ int tp_run_resume(const char *dir, const tp_run_flags *fl)
         rc = TP_ERR_INPUT;
     }
     if (!rc && fl->previous) {
-        snprintf(p, sizeof p, "%s/checkpoint.prev.json", dir);
+        snprintf(p, sizeof p, "%s/" TP_CKPT_PREV, dir);
         if (stat(p, &sb) != 0) {
-            tp_error_set(TP_ERR_INPUT, "--resume %s --previous: no checkpoint.prev.json there (the run has written "
+            tp_error_set(TP_ERR_INPUT, "--resume %s --previous: no " TP_CKPT_PREV " there (the run has written "
                                        "one checkpoint only, or was written before tubepath kept the previous one)",
                          dir);
             rc = TP_ERR_INPUT;
