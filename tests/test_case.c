@@ -1,4 +1,4 @@
-/* test_case.c - case files, --set, validation, the key reference, JSON.
+/* test_case.c - case files, --set (and a resume's), validation, the key reference, JSON.
  *
  * Error messages are part of the interface (users act on them), so the bad
  * files in tests/cases_bad/ are checked for the exact file:line, key and
@@ -370,6 +370,45 @@ static void test_set(void **state)
     assert_memory_equal(&c, &before, sizeof c); /* failed --set changes nothing */
 }
 
+/* A resume's --set: resumable keys change, any other key is refused
+ * (the case unchanged), unless the value is the one it already has. */
+static void test_set_resumed(void **state)
+{
+    tp_case c, before;
+    tp_case_defaults(&c);
+    assert_int_equal(tp_case_set_resumed(&c, "protocol.theta_max_deg=30"), TP_OK);
+    assert_true(c.theta_max_deg == 30);
+    assert_int_equal(tp_case_set_resumed(&c, "ds_max=0.5"), TP_OK);
+    assert_true(c.ds_max == 0.5);
+    assert_int_equal(tp_case_set_resumed(&c, "analysis.relax_descent=newton"), TP_OK);
+    assert_int_equal(tp_case_set_resumed(&c, "output.threads=2"), TP_OK);
+    assert_int_equal(c.threads, 2);
+    assert_int_equal(tp_case_set_resumed(&c, "solver.ftol=1e-9"), TP_OK); /* its value already */
+    memcpy(&before, &c, sizeof c);
+    assert_int_equal(tp_case_set_resumed(&c, "mesh.nvert=500"), TP_ERR_INPUT);
+    assert_has(tp_error_msg(), "--set mesh.nvert=500: a resume cannot change mesh.nvert");
+    assert_has(tp_error_msg(), "a resume can change: protocol.theta_max_deg, protocol.max_steps");
+    assert_int_equal(tp_case_set_resumed(&c, "solver.ftol=1e-8"), TP_ERR_INPUT);
+    assert_int_equal(tp_case_set_resumed(&c, "output.dir=elsewhere"), TP_ERR_INPUT);
+    assert_has(tp_error_msg(), "cannot change output.dir");
+    assert_int_equal(tp_case_set_resumed(&c, "pressure.p_hat=0.05"), TP_ERR_INPUT);
+    assert_int_equal(tp_case_set_resumed(&c, "ds_max=abc"), TP_ERR_INPUT); /* tp_case_set's errors */
+    assert_has(tp_error_msg(), "is not a number");
+    assert_memory_equal(&c, &before, sizeof c);
+    /* Every resumable key is a limit, a step, or an analysis or output
+     * setting: none of geometry, mesh, material, pressure, hands, cm. */
+    int n;
+    const tp_option *t = tp_options(&n);
+    int k = 0;
+    for (int i = 0; i < n; i++) {
+        if (!t[i].resumable) continue;
+        k++;
+        assert_true(!strcmp(t[i].section, "protocol") || !strcmp(t[i].section, "solver") ||
+                    !strcmp(t[i].section, "analysis") || !strcmp(t[i].section, "output"));
+    }
+    assert_true(k >= 10);
+}
+
 /* ---- reference and JSON ------------------------------------------------ */
 
 static void test_print_keys(void **state)
@@ -383,19 +422,20 @@ static void test_print_keys(void **state)
         assert_non_null(f);
         tp_case_print_keys(f, md);
         fclose(f);
-        if (md) assert_has(buf, "| key | type | default | unit | allowed | meaning |\n|---|");
+        if (md) assert_has(buf, "| key | type | default | unit | allowed | resume | meaning |\n|---|");
         for (int i = 0; i < n; i++) {
             snprintf(key, sizeof key, md ? "| `%s.%s` |" : "%s.%s ", t[i].section, t[i].name);
             assert_has(buf, key);
         }
         if (md) {
             assert_has(buf, "| **[mesh]** |");
-            assert_has(buf, "| `mesh.edge` | double | `0.1` | R0 | `0 < edge < 1` |");
-            /* Every row of the table has the 6 cells of the header. */
+            assert_has(buf, "| `mesh.edge` | double | `0.1` | R0 | `0 < edge < 1` |  |");
+            assert_has(buf, "| `protocol.theta_max_deg` | double | `60` | deg | `0 <= theta_max_deg <= 170` | yes |");
+            /* Every row of the table has the 7 cells of the header. */
             for (char *line = strtok(buf, "\n"); line; line = strtok(NULL, "\n")) {
                 int bars = 0;
                 for (char *p = line; *p; p++) bars += *p == '|' && (p == line || p[-1] != '\\');
-                if (bars != 7) fail_msg("row with %d cells: %s", bars - 1, line);
+                if (bars != 8) fail_msg("row with %d cells: %s", bars - 1, line);
             }
         }
         free(buf);
@@ -470,6 +510,7 @@ int main(void)
         cmocka_unit_test(test_bad_cross_field),
         cmocka_unit_test(test_thresholds),
         cmocka_unit_test(test_set),
+        cmocka_unit_test(test_set_resumed),
         cmocka_unit_test(test_print_keys),
         cmocka_unit_test(test_json),
     };

@@ -358,6 +358,34 @@ int tp_case_set(tp_case *c, const char *assignment)
     return rc;
 }
 
+static int field_differs(const tp_option *o, const tp_case *a, const tp_case *b)
+{
+    if (o->type == TP_OPT_STRING) return strcmp(cfield(a, o), cfield(b, o)) != 0;
+    return memcmp(cfield(a, o), cfield(b, o), o->size) != 0;
+}
+
+int tp_case_set_resumed(tp_case *c, const char *assignment)
+{
+    tp_case t = *c;
+    int rc = tp_case_set(&t, assignment), n;
+    if (rc) return rc;
+    const tp_option *o = tp_options(&n);
+    for (int i = 0; i < n; i++) {
+        if (o[i].resumable || !field_differs(&o[i], &t, c)) continue;
+        char list[MSG_LEN] = "";
+        for (int j = 0, k = 0; j < n; j++)
+            if (o[j].resumable)
+                cat(list, sizeof list, "%s%s.%s", k++ ? ", " : "", o[j].section, o[j].name);
+        tp_error_set(TP_ERR_INPUT,
+                     "--set %s: a resume cannot change %s.%s (the saved state depends on it; "
+                     "start a new run for that); a resume can change: %s",
+                     assignment, o[i].section, o[i].name, list);
+        return TP_ERR_INPUT;
+    }
+    *c = t;
+    return 0;
+}
+
 /* ---- case files -------------------------------------------------------- */
 
 typedef struct parse_ctx {
@@ -629,8 +657,8 @@ void tp_case_print_keys(FILE *f, int markdown)
     int n;
     const tp_option *t = tp_options(&n);
     char allowed[512], key[128];
-    if (markdown) fputs("| key | type | default | unit | allowed | meaning |\n"
-                        "|---|---|---|---|---|---|\n", f);
+    if (markdown) fputs("| key | type | default | unit | allowed | resume | meaning |\n"
+                        "|---|---|---|---|---|---|---|\n", f);
     else fprintf(f, "%-24s %-7s %-16s %-8s %s\n", "key", "type", "default", "unit", "allowed");
     for (int i = 0; i < n; i++) {
         const tp_option *o = &t[i];
@@ -638,19 +666,21 @@ void tp_case_print_keys(FILE *f, int markdown)
         allowed_text(o, 0, allowed, sizeof allowed);
         if (markdown) {
             if (i == 0 || strcmp(o->section, t[i - 1].section))
-                fprintf(f, "| **[%s]** | | | | | |\n", o->section);
+                fprintf(f, "| **[%s]** | | | | | | |\n", o->section);
             fputc('|', f);
             md_cell(f, key, 1);
             md_cell(f, type_name(o->type), 0);
             md_cell(f, o->def[0] ? o->def : "\"\"", 1);
             md_cell(f, o->unit, 0);
             md_cell(f, allowed, 1);
+            md_cell(f, o->resumable ? "yes" : "", 0);
             md_cell(f, o->help, 0);
             fputc('\n', f);
         } else {
             if (i == 0 || strcmp(o->section, t[i - 1].section)) fprintf(f, "\n[%s]\n", o->section);
-            fprintf(f, "%-24s %-7s %-16s %-8s %s\n    %s\n", key, type_name(o->type),
-                    o->def[0] ? o->def : "\"\"", o->unit, allowed, o->help);
+            fprintf(f, "%-24s %-7s %-16s %-8s %s\n    %s%s\n", key, type_name(o->type),
+                    o->def[0] ? o->def : "\"\"", o->unit, allowed, o->help,
+                    o->resumable ? " [--resume --set may change it]" : "");
         }
     }
 }

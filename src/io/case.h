@@ -95,6 +95,9 @@ void tp_case_defaults(tp_case *c);
 int tp_case_read(tp_case *c, const char *path);
 /* Applies "section.key=value" (or "key=value" when the key is unique). */
 int tp_case_set(tp_case *c, const char *assignment);
+/* tp_case_set for a resumed run: refuses (TP_ERR_INPUT, c unchanged) an
+ * assignment that changes a key whose option is not resumable. */
+int tp_case_set_resumed(tp_case *c, const char *assignment);
 /* Cross-field checks (L0 >= 2 R0, edge < R0, pressure within the lattice's
  * validity...), run after all overrides. */
 int tp_case_validate(const tp_case *c);
@@ -121,6 +124,9 @@ typedef struct tp_option {
     double min, max;
     tp_opt_bound min_kind, max_kind;
     int zero_ok;
+    int resumable;                /* a resume may change it: the checkpoint's state does not
+                                   * depend on it (protocol limits, step sizes, analysis and
+                                   * output settings) */
     const tp_opt_choice *choices; /* enum: names and values, ended by a NULL name */
     const char *help;             /* one line */
     size_t offset, size;          /* the field of tp_case the key fills */

@@ -8,6 +8,10 @@
  *
  * Ranges: GT/GE give an exclusive/inclusive lower bound, LT/LE an upper one;
  * ZERO_OK admits 0 besides the range ("0 = derive it / use the other key").
+ * RESUME marks a key `--resume --set` may change: the saved state does not
+ * depend on it (where the protocol stops, step sizes, event and switch
+ * analysis, what is written). Every other key shaped the mesh, the energy or
+ * the path already traced, and a resume refuses to change it.
  * Every int key has both bounds inside int, so the parser's long -> int
  * narrowing is always exact.
  *
@@ -26,6 +30,7 @@
 #define LT(v) .max = (v), .max_kind = TP_BOUND_EXCL
 #define LE(v) .max = (v), .max_kind = TP_BOUND_INCL
 #define ZERO_OK .zero_ok = 1
+#define RESUME .resumable = 1
 
 static const tp_opt_choice align_names[] = {
     {"circumferential", TP_ALIGN_CIRCUMFERENTIAL}, {"longitudinal", TP_ALIGN_LONGITUDINAL},
@@ -100,17 +105,17 @@ static const tp_option table[] = {
     {"protocol", "scene", TP_OPT_ENUM, "pressurize", "-", .choices = scene_names, F(scene),
      .help = "what to run: the pressure ramp only, or the ramp then bending"},
     {"protocol", "theta_max_deg", TP_OPT_DOUBLE, "60", "deg", GE(0), LE(170),
-     F(theta_max_deg), .help = "bending: largest lid target angle theta"},
+     F(theta_max_deg), RESUME, .help = "bending: largest lid target angle theta"},
     {"protocol", "max_steps", TP_OPT_INT, "400", "1", GE(1), LE(1e6), F(max_steps),
-     .help = "continuation: cap on accepted steps"},
+     RESUME, .help = "continuation: cap on accepted steps"},
     {"protocol", "kappa_max", TP_OPT_DOUBLE, "0.5", "1", GT(0), F(kappa_max),
-     .help = "continuation: stop when K_hat = K R0 reaches this"},
+     RESUME, .help = "continuation: stop when K_hat = K R0 reaches this"},
     {"protocol", "ds0", TP_OPT_DOUBLE, "0.5", "deg", GT(0), F(ds0),
-     .help = "initial continuation step (arc length in degrees of theta)"},
+     RESUME, .help = "initial continuation step (arc length in degrees of theta)"},
     {"protocol", "ds_min", TP_OPT_DOUBLE, "1e-4", "deg", GT(0), F(ds_min),
-     .help = "smallest continuation step before giving up"},
+     RESUME, .help = "smallest continuation step before giving up"},
     {"protocol", "ds_max", TP_OPT_DOUBLE, "2", "deg", GT(0), F(ds_max),
-     .help = "largest continuation step"},
+     RESUME, .help = "largest continuation step"},
     /* [solver] */
     {"solver", "method", TP_OPT_ENUM, "newton", "-", .choices = solver_names, F(solver),
      .help = "equilibrium solver: Newton with CHOLMOD, or nonlinear CG"},
@@ -119,7 +124,7 @@ static const tp_option table[] = {
     {"solver", "xtol", TP_OPT_DOUBLE, "1e-10", "R0", GT(0), F(xtol),
      .help = "convergence: RMS step per vertex"},
     {"solver", "maxiter", TP_OPT_INT, "50", "1", GE(1), LE(1e6), F(maxiter),
-     .help = "Newton iteration cap (CG: 100 times this)"},
+     RESUME, .help = "Newton iteration cap (CG: 100 times this)"},
     {"solver", "indefinite", TP_OPT_ENUM, "shift", "-", .choices = indef_names, F(indefinite),
      .help = "indefinite Hessian: shifted Newton, or report and stop"},
     /* [analysis] */
@@ -130,21 +135,21 @@ static const tp_option table[] = {
     {"analysis", "eig_tol", TP_OPT_DOUBLE, "1e-10", "1", GE(0), F(eig_tol),
      .help = "ARPACK relative tolerance (0: machine precision)"},
     {"analysis", "event_tol", TP_OPT_DOUBLE, "1e-6", "1", GT(0), F(event_tol),
-     .help = "relative tolerance on theta of located events"},
+     RESUME, .help = "relative tolerance on theta of located events"},
     {"analysis", "switch", TP_OPT_BOOL, "true", "-", F(switch_on),
-     .help = "at an instability, switch onto the stable branch nearby (the physical path)"},
+     RESUME, .help = "at an instability, switch onto the stable branch nearby (the physical path)"},
     {"analysis", "switch_amp", TP_OPT_DOUBLE, "0.1", "edge", GT(0), LE(10), F(switch_amp),
-     .help = "RMS perturbation along the critical mode, in mean edge lengths"},
+     RESUME, .help = "RMS perturbation along the critical mode, in mean edge lengths"},
     {"analysis", "switch_dtheta_deg", TP_OPT_DOUBLE, "0.5", "deg", GT(0), LE(10), F(switch_dtheta_deg),
-     .help = "lid angle past the event at which the perturbed state is relaxed"},
+     RESUME, .help = "lid angle past the event at which the perturbed state is relaxed"},
     {"analysis", "switch_reference_max_neg", TP_OPT_INT, "8", "1", GE(0), LE(1e6), F(switch_ref_max_neg),
-     .help = "switching: follow the known branch as the reference only while it has at most this many negative eigenvalues"},
+     RESUME, .help = "switching: follow the known branch as the reference only while it has at most this many negative eigenvalues"},
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
-     .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
+     RESUME, .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),
-     .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then shifted Newton where it stopped short), or shifted Newton alone"},
+     RESUME, .help = "a relaxation's descent after CG: L-BFGS on the factored Hessian (then shifted Newton where it stopped short), or shifted Newton alone"},
     {"analysis", "relax_precond", TP_OPT_ENUM, "shift", "-", .choices = precond_names, F(relax_precond),
-     .help = "L-BFGS's factored Hessian where it is indefinite: shifted until definite, or its lowest negative eigenvalues flipped (ARPACK)"},
+     RESUME, .help = "L-BFGS's factored Hessian where it is indefinite: shifted until definite, or its lowest negative eigenvalues flipped (ARPACK)"},
     {"analysis", "curvature", TP_OPT_BOOL, "true", "-", F(curvature_on),
      .help = "bending rows: hoop curvature of the innermost line and the wrinkle extent theta_w"},
     {"analysis", "p_hat_basis", TP_OPT_ENUM, "E", "-", .choices = pbasis_names, F(p_hat_basis),
@@ -155,11 +160,11 @@ static const tp_option table[] = {
     {"output", "dir", TP_OPT_STRING, "", "-", F(outdir),
      .help = "run directory (empty: runs/NAME, NAME the case file's stem)"},
     {"output", "states", TP_OPT_BOOL, "true", "-", F(write_states),
-     .help = "write the final and event states as VTU"},
+     RESUME, .help = "write the final and event states as VTU"},
     {"output", "hessian", TP_OPT_BOOL, "false", "-", F(write_hessian),
-     .help = "write the Hessian at the final point (MatrixMarket)"},
+     RESUME, .help = "write the Hessian at the final point (MatrixMarket)"},
     {"output", "threads", TP_OPT_INT, "0", "1", GE(0), LE(256), F(threads),
-     .help = "OpenMP threads (0: the runtime's default)"},
+     RESUME, .help = "OpenMP threads (0: the runtime's default)"},
 };
 
 const tp_option *tp_options(int *n)
