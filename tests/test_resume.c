@@ -15,7 +15,12 @@
  *    after the event), and the resume repeats the event to the rows of an
  *    uninterrupted run;
  *  - the writer keeps the checkpoint before the last, and --resume
- *    --previous repeats the last step from it to the same rows.
+ *    --previous repeats the last step from it to the same rows;
+ *  - --resume --set changes resumable keys only: a finished run extended
+ *    by protocol.max_steps gives the rows of the longer uninterrupted run,
+ *    a lowered ds_max holds the later steps, case.json and summary.json's
+ *    "resumes" history record what changed; a key the state depends on is
+ *    refused (exit status 2) with nothing written.
  * "The same": every column to 1e-10 relative, where energy columns are
  * relative to the total energy (a term that vanishes to round-off, such as
  * the aligned lids' E_cm ~ 1e-33, carries no digits of its own), except
@@ -527,6 +532,108 @@ static void test_resume_previous(void **s)
     free(before);
 }
 
+/* DIR/FILE (a static buffer: one use per expression). */
+static const char *path_in(const char *dir, const char *file)
+{
+    static char p[1200];
+    snprintf(p, sizeof p, "%s/%s", dir, file);
+    return p;
+}
+
+/* Column NAME of branch.csv's rows (at most 64). */
+static int column(const char *dir, const char *name, double v[64])
+{
+    table t = read_csv(path_in(dir, "branch.csv"));
+    int n = t.nrow < 64 ? t.nrow : 64;
+    for (int i = 0; i < n; i++) v[i] = at(&t, i, name);
+    free_table(&t);
+    return n;
+}
+
+/* The n-th entry of summary.json's "resumes": its PART.KEY, or its KEY
+ * with PART NULL (a number). */
+static double resumed_value(const char *dir, int n, const char *part, const char *key)
+{
+    cJSON *j = cJSON_Parse(tu_read_file(path_in(dir, "summary.json")));
+    const cJSON *e = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "resumes"), n);
+    const cJSON *v = cJSON_GetObjectItem(part ? cJSON_GetObjectItem(e, part) : e, key);
+    if (!cJSON_IsNumber(v)) fail_msg("%s/summary.json: no resumes[%d].%s%s%s", dir, n, part ? part : "", part ? "." : "", key);
+    const double x = v->valuedouble;
+    cJSON_Delete(j);
+    return x;
+}
+
+static void test_resume_set(void **s)
+{
+    const char *a = "build/test-runs/resume-a", *d = "build/test-runs/resume-set";
+    if (rows_of(a) < 6) assert_int_equal(run_here(a, 0), 0);
+    tp_case c;
+    the_case(&c, d, 0);
+    c.max_steps = 4; /* resume-a's first four steps, then a finished run */
+    assert_int_equal(tu_run_case(&c, d, "resume"), 0);
+    assert_int_equal(rows_of(d), 5);
+    /* A key the saved state depends on: refused, nothing written. */
+    char *ck0 = strdup(tu_read_file(path_in(d, "checkpoint.json")));
+    char *cj0 = strdup(tu_read_file(path_in(d, "case.json")));
+    const char *bad[] = { "mesh.edge=0.3", "solver.ftol=1e-8", "protocol.max_steps=8" };
+    tp_run_flags fl = { .sets = bad, .nsets = 2 };
+    assert_int_equal(tp_run_resume(d, &fl), 2);
+    fl.sets = bad + 1; /* the second alone, after a resumable one */
+    fl.nsets = 1;
+    assert_int_equal(tp_run_resume(d, &fl), 2);
+    const char *bad2[] = { "protocol.max_steps=8", "pressure.p_hat=0.05" };
+    fl = (tp_run_flags){ .sets = bad2, .nsets = 2 };
+    assert_int_equal(tp_run_resume(d, &fl), 2);
+    assert_non_null(strstr(tp_error_msg(), "cannot change pressure.p_hat"));
+    assert_string_equal(tu_read_file(path_in(d, "checkpoint.json")), ck0);
+    assert_string_equal(tu_read_file(path_in(d, "case.json")), cj0);
+    assert_int_not_equal(access(path_in(d, "RUNNING"), F_OK), 0);
+    assert_int_equal(rows_of(d), 5);
+    /* The same through the program: its message names the key. */
+    const char *bin = getenv("TP_BIN");
+    if (bin) {
+        char cmd[1400];
+        snprintf(cmd, sizeof cmd, "'%s' run --resume %s --set mesh.edge=0.3 2> %s/err.txt", bin, d, d);
+        const int st = system(cmd);
+        assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 2);
+        assert_non_null(strstr(tu_read_file(path_in(d, "err.txt")), "a resume cannot change mesh.edge"));
+        assert_string_equal(tu_read_file(path_in(d, "case.json")), cj0);
+    }
+    free(ck0);
+    free(cj0);
+    /* Extended to resume-a's eight steps: resume-a's rows. */
+    fl = (tp_run_flags){ .sets = bad + 2, .nsets = 1 };
+    assert_int_equal(tp_run_resume(d, &fl), 0);
+    same_rows(a, d);
+    assert_non_null(strstr(tu_read_file(path_in(d, "case.json")), "\"protocol.max_steps\":\t8,"));
+    assert_true(resumed_value(d, 0, "set", "protocol.max_steps") == 8);
+    assert_true(resumed_value(d, 0, "was", "protocol.max_steps") == 4);
+    assert_true(resumed_value(d, 0, NULL, "step") == 4);
+    /* Two more steps at ds_max 0.5 (ds0 too: ds0 <= ds_max is checked,
+     * though a resume starts from the saved step): both taken at 0.5, where
+     * resume-a's last steps took 0.7, so the lowered cap is what holds them
+     * (the saved step is clamped on resume, not only after the next step). */
+    const char *more[] = { "protocol.max_steps=10", "ds_max=0.5", "ds0=0.5" };
+    fl = (tp_run_flags){ .sets = more, .nsets = 3 };
+    assert_int_equal(tp_run_resume(d, &fl), 0);
+    double ds[64], dsa[64], th[64], tha[64];
+    assert_int_equal(column(d, "ds_deg", ds), 11);
+    assert_int_equal(column(a, "ds_deg", dsa), 9);
+    assert_int_equal(column(d, "theta_deg", th), 11);
+    assert_int_equal(column(a, "theta_deg", tha), 9);
+    for (int i = 1; i < 9; i++) assert_true(th[i] == tha[i]);
+    assert_true(dsa[8] > 0.6);
+    for (int i = 9; i < 11; i++) {
+        if (!(ds[i] > 0 && ds[i] <= 0.5 && th[i] > th[i - 1]))
+            fail_msg("row %d: ds %.17g (theta %.17g after %.17g) with ds_max 0.5", i, ds[i], th[i], th[i - 1]);
+    }
+    /* The history holds both resumes, the first carried forward. */
+    assert_true(resumed_value(d, 0, "set", "protocol.max_steps") == 8);
+    assert_true(resumed_value(d, 1, "set", "protocol.ds_max") == 0.5);
+    assert_true(resumed_value(d, 1, "was", "protocol.ds_max") == 2);
+    assert_true(resumed_value(d, 1, "was", "protocol.max_steps") == 8);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -539,6 +646,7 @@ int main(void)
         cmocka_unit_test(test_ckpt_exact),
         cmocka_unit_test(test_ckpt_previous),
         cmocka_unit_test(test_resume_previous),
+        cmocka_unit_test(test_resume_set),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

@@ -1,7 +1,9 @@
 /* main.c - the tubepath program: subcommand dispatch and argument parsing.
  *
  *   tubepath run CASE.ini [--set section.key=value]... [--force] [--profile] [--quiet|--verbose]
- *   tubepath run --resume RUN_DIR          (continue a bending run from its checkpoint)
+ *   tubepath run --resume RUN_DIR [--previous] [--set section.key=value]...
+ *                                    (continue a bending run from its checkpoint;
+ *                                    --set changes resumable keys only)
  *   tubepath help keys [--markdown]
  *   tubepath theory [options]        (see tubepath theory --help)
  *   tubepath plot RUN_DIR...         (tools/plot.py through /usr/bin/python3)
@@ -31,9 +33,10 @@ static void usage(FILE *f)
             "tubepath %s - path following for pressurized tubes under bending\n\n"
             "usage:\n"
             "  tubepath run CASE.ini [--set section.key=value]... [--force] [--profile] [--quiet|--verbose]\n"
-            "  tubepath run --resume RUN_DIR [--previous]\n"
+            "  tubepath run --resume RUN_DIR [--previous] [--set section.key=value]...\n"
             "                                     continue an interrupted bending run from its checkpoint\n"
-            "                                     (--previous: from the one before it)\n"
+            "                                     (--previous: from the one before it; --set: the keys\n"
+            "                                     `tubepath help keys` marks resumable, e.g. theta_max_deg)\n"
             "  tubepath help keys [--markdown]    every case-file key, its default, unit and range\n"
             "  tubepath theory [--help]           closed-form predictions (TFT, Qiu, Brazier)\n"
             "  tubepath plot RUN_DIR...           PNG pictures of runs, with the theory overlaid\n"
@@ -79,13 +82,17 @@ static int cmd_run(int argc, char **argv)
         return 2;
     }
     if (resume) {
-        if (file || nsets) {
-            fprintf(stderr, "tubepath run: --resume takes the case from the run directory (no case file or --set)\n");
+        if (file) {
+            fprintf(stderr, "tubepath run: --resume takes the case from the run directory (no case file; "
+                            "--set changes its resumable keys)\n");
             free(sets);
             return 2;
         }
+        fl.sets = sets;
+        fl.nsets = nsets;
+        int rrc = tp_run_resume(resume, &fl);
         free(sets);
-        return tp_run_resume(resume, &fl);
+        return rrc;
     }
     if (!file) { fprintf(stderr, "tubepath run: no case file given\n"); usage(stderr); free(sets); return 2; }
     tp_case c;

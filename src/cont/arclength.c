@@ -362,8 +362,10 @@ int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt)
     const size_t sz = sizeof(double) * c->n;
     const double tl = s->tl;
     c->w = s->w;
-    c->ds = s->ds;
-    c->ds_cap = s->ds_cap;
+    /* The saved step within this run's ds_max (a resume may lower it),
+     * as grow_capped keeps it after every step. */
+    c->ds = fmin(s->ds, c->o.ds_max);
+    c->ds_cap = s->ds_cap >= c->o.ds_max ? 0 : s->ds_cap;
     memcpy(c->warm, s->warm, sz);
     memcpy(c->txn, s->tx, sz); /* the saved tangent orients the recomputed one */
     int rc = tpc_describe_at(c, c->x, c->lam, &c->cur);

@@ -882,6 +882,11 @@ int tp_scene_bend(tp_run *r)
         if (it) cJSON_AddItemToObject(r->summary, "pressure_ramp", it);
         cJSON *w = cJSON_GetObjectItem(saved, "warnings"), *wi;
         cJSON_ArrayForEach(wi, w) cJSON_AddItemToArray(r->warnings, cJSON_Duplicate(wi, 1));
+        if ((rc = tp_case_json_resumed(r, ck.step, ck.lam / DEG, saved)) != TP_OK) {
+            free(ck_tx); free(ck_warm);
+            cJSON_Delete(saved);
+            return rc;
+        }
         tp_log(1, "tubepath: resuming %s at step %d (theta %.6f deg, branch %s)\n", r->dir, ck.step, ck.lam / DEG, ck.label);
     } else {
         if ((rc = tp_ramp_pressure(r)) != TP_OK) return rc;

@@ -170,12 +170,12 @@ int tp_ckpt_write(tp_run *r, const tp_ckpt *ck, const double *x, const double *t
     return rc;
 }
 
-int tp_case_json_write(tp_run *r)
+int tp_case_json_write(tp_run *r, const tp_case *c)
 {
     cJSON *j = cJSON_CreateObject();
-    cJSON_AddStringToObject(j, "name", r->cs.name);
-    cJSON_AddStringToObject(j, "source", r->cs.source);
-    tp_case_to_json(&r->cs, cJSON_AddObjectToObject(j, "keys"));
+    cJSON_AddStringToObject(j, "name", c->name);
+    cJSON_AddStringToObject(j, "source", c->source);
+    tp_case_to_json(c, cJSON_AddObjectToObject(j, "keys"));
     char *s = cJSON_Print(j);
     cJSON_Delete(j);
     if (!s) { tp_error_set(TP_ERR_NOMEM, "case.json: out of memory"); return TP_ERR_NOMEM; }
@@ -183,5 +183,48 @@ int tp_case_json_write(tp_run *r)
     int rc = tp_run_path(r, "case.json", p, sizeof p);
     if (!rc) rc = tp_write_text_atomic(p, s);
     free(s);
+    return rc;
+}
+
+int tp_case_json_resumed(tp_run *r, int step, double theta_deg, const void *saved_summary)
+{
+    cJSON *hist = cJSON_Duplicate(cJSON_GetObjectItem(saved_summary, "resumes"), 1);
+    if (!cJSON_IsArray(hist)) { cJSON_Delete(hist); hist = cJSON_CreateArray(); }
+    /* The case as case.json holds it: r->cs less the resume's own output.dir. */
+    tp_case now = r->cs;
+    memcpy(now.outdir, r->resumed_from.outdir, sizeof now.outdir);
+    cJSON *was = cJSON_CreateObject(), *set = cJSON_CreateObject();
+    cJSON *a = cJSON_CreateObject(), *b = cJSON_CreateObject(), *it;
+    tp_case_to_json(&r->resumed_from, a);
+    tp_case_to_json(&now, b);
+    cJSON_ArrayForEach(it, b) {
+        const cJSON *old = cJSON_GetObjectItem(a, it->string);
+        if (old && cJSON_Compare(old, it, 1)) continue;
+        cJSON_AddItemToObject(set, it->string, cJSON_Duplicate(it, 1));
+        if (old) cJSON_AddItemToObject(was, it->string, cJSON_Duplicate(old, 1));
+        char *o = old ? cJSON_PrintUnformatted(old) : NULL, *v = cJSON_PrintUnformatted(it);
+        tp_log(1, "tubepath: resume: %s %s -> %s\n", it->string, o ? o : "?", v ? v : "?");
+        free(o);
+        free(v);
+    }
+    cJSON_Delete(a);
+    cJSON_Delete(b);
+    int rc = TP_OK;
+    if (cJSON_GetArraySize(set) > 0) {
+        cJSON *e = cJSON_CreateObject();
+        cJSON_AddNumberToObject(e, "step", step);
+        cJSON_AddNumberToObject(e, "theta_deg", theta_deg);
+        cJSON_AddItemToObject(e, "set", set);
+        cJSON_AddItemToObject(e, "was", was);
+        cJSON_AddItemToArray(hist, e);
+        set = was = NULL;
+        rc = tp_case_json_write(r, &now);
+    } else if (r->flags.nsets > 0) {
+        tp_log(1, "tubepath: resume: --set changed no key (the values are those of case.json)\n");
+    }
+    cJSON_Delete(set);
+    cJSON_Delete(was);
+    if (cJSON_GetArraySize(hist) > 0) cJSON_AddItemToObject(r->summary, "resumes", hist);
+    else cJSON_Delete(hist);
     return rc;
 }

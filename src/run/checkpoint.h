@@ -71,10 +71,16 @@ char *tp_ckpt_slurp(const char *path, size_t *len);
 /* The same from DIR/json (TP_CKPT_PREV for --resume --previous). */
 int tp_ckpt_read_from(const char *dir, const char *json, int nv, tp_ckpt *ck, double *x, double *tx, double *warm,
                       void **summary);
-/* Writes DIR/case.json (every key's value) at the start of a run, and reads
+/* Writes DIR/case.json (every key of c) at the start of a run, and reads
  * it back for a resume: defaults, then every key as a --set assignment,
  * committed to *c only when all of them were accepted. */
-int tp_case_json_write(tp_run *r);
+int tp_case_json_write(tp_run *r, const tp_case *c);
+/* A resume whose checkpoint was read: the keys its --set changed (r->cs
+ * against r->resumed_from) are logged, appended to summary.json's "resumes"
+ * history (the saved summary's entries first) as {step, theta_deg, set,
+ * was}, and case.json is rewritten with them, so that a later resume starts
+ * from the case as last run. Nothing changed: case.json stays as it was. */
+int tp_case_json_resumed(tp_run *r, int step, double theta_deg, const void *saved_summary);
 int tp_case_json_read(const char *dir, tp_case *c);
 /* Keeps the header and the first nrows rows of a CSV file (atomically): the
  * bytes up to and including its (nrows + 1)-th newline. A file with fewer

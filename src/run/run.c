@@ -304,7 +304,7 @@ static int run_body(tp_run *r_)
     cJSON_AddNumberToObject(r.summary, "blas_threads", tp_blas_threads());
 
     tp_phase_enter("setup");
-    if (!r.resume) rc = tp_case_json_write(&r);
+    if (!r.resume) rc = tp_case_json_write(&r, &r.cs);
     if (!rc) rc = tp_run_setup(&r);
     if (!rc && !r.resume) {
         char p[1200];
@@ -392,6 +392,9 @@ int tp_run_resume(const char *dir, const tp_run_flags *fl)
     r.resume = 1;
     snprintf(r.dir, sizeof r.dir, "%s", dir);
     int rc = tp_case_json_read(dir, &r.cs);
+    r.resumed_from = r.cs;
+    for (int i = 0; !rc && i < fl->nsets; i++) rc = tp_case_set_resumed(&r.cs, fl->sets[i]);
+    if (!rc && fl->nsets) rc = tp_case_validate(&r.cs);
     char p[1200];
     struct stat sb;
     snprintf(p, sizeof p, "%s/checkpoint.json", dir);

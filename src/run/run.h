@@ -35,6 +35,8 @@ typedef struct tp_run_flags {
     int force;    /* move an existing run directory aside */
     int profile;  /* print every counter and timer of each phase */
     int previous; /* tp_run_resume: from the checkpoint before the last (checkpoint.h) */
+    const char *const *sets; /* tp_run_resume: "section.key=value" on top of case.json, */
+    int nsets;               /* resumable keys only (tp_case_set_resumed) */
 } tp_run_flags;
 
 typedef struct tp_run {
@@ -51,6 +53,7 @@ typedef struct tp_run {
     double t_start;
     double R_p, L_p;    /* pressurized radius and length (central region) after the ramp */
     int resume;         /* continuing from DIR's checkpoint (checkpoint.h) */
+    tp_case resumed_from; /* resume: the case case.json held before the run's --set */
     int interrupted;    /* the signal that stopped the run, 0 if none */
     int ckpt_slot;      /* checkpoint .bin slot the last checkpoint.json names; -1 unknown */
 } tp_run;
