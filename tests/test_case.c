@@ -427,6 +427,10 @@ static void test_print_keys(void **state)
             snprintf(key, sizeof key, md ? "| `%s.%s` |" : "%s.%s ", t[i].section, t[i].name);
             assert_has(buf, key);
         }
+        if (!md) {
+            assert_has(buf, "largest continuation step [--resume --set may change it]\n");
+            assert_has(buf, "convergence: RMS force per vertex\n"); /* solver.ftol: not resumable */
+        }
         if (md) {
             assert_has(buf, "| **[mesh]** |");
             assert_has(buf, "| `mesh.edge` | double | `0.1` | R0 | `0 < edge < 1` |  |");
