@@ -216,6 +216,36 @@ static void run_fold(double u0, int dir)
     assert_true(tp_cont_x(c)[0] * u0 < 0);
     tp_cont_free(&c);
 }
+/* The step control's shrink after a hard step stops at ds_min: only
+ * rejections end a branch there. corr_target 0 makes every step of more
+ * than two corrector iterations "hard" (ds *= 0.7), and ds_min = 0.9 ds0
+ * puts the first shrink below ds_min, where the branch used to stop at
+ * once, its "last rejection" empty. */
+static void test_shrink_stops_at_ds_min(void **s)
+{
+    dense d = { .n = 2, .E = f_E, .g = f_g, .gl = f_gl, .El = f_El, .H = f_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.corr_target = 0;
+    o.ds_min = 0.9 * o.ds0;
+    o.direction = -1;
+    double x0[2] = { 1.0, 0.3 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 2.0);
+    assert_non_null(c);
+    int ev, hard = 0;
+    tp_reason why;
+    tp_cont_point pt;
+    for (int k = 0; k < 10; k++) {
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
+        assert_true(pt.ds >= o.ds_min);
+        hard += pt.iters > 2;
+        const double *x = tp_cont_x(c);
+        assert_close(x[0] * x[0], tp_cont_lambda(c) - 1, 1e-9);
+    }
+    assert_true(hard >= 1); /* the shrink was asked for */
+    tp_cont_free(&c);
+}
 static void test_fold_from_unstable(void **s) { run_fold(-1.0, -1); }
 static void test_fold_from_stable(void **s) { run_fold(1.0, -1); }
 
@@ -1223,6 +1253,7 @@ int main(void)
 {
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_fold_from_unstable),
+        cmocka_unit_test(test_shrink_stops_at_ds_min),
         cmocka_unit_test(test_fold_from_stable),
         cmocka_unit_test(test_tangent_after_shifted_eigs),
         cmocka_unit_test(test_start_on_the_fold),

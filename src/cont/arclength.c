@@ -362,9 +362,9 @@ int tp_cont_resume(tp_cont *c, const tp_cont_state *s, tp_cont_point *pt)
     const size_t sz = sizeof(double) * c->n;
     const double tl = s->tl;
     c->w = s->w;
-    /* The saved step within this run's ds_max (a resume may lower it),
-     * as grow_capped keeps it after every step. */
-    c->ds = fmin(s->ds, c->o.ds_max);
+    /* The saved step within this run's [ds_min, ds_max] (a resume may
+     * change them), as grow_capped keeps it after every step. */
+    c->ds = fmax(c->o.ds_min, fmin(s->ds, c->o.ds_max));
     c->ds_cap = s->ds_cap >= c->o.ds_max ? 0 : s->ds_cap;
     memcpy(c->warm, s->warm, sz);
     memcpy(c->txn, s->tx, sz); /* the saved tangent orients the recomputed one */
@@ -401,7 +401,9 @@ static void grow_capped(tp_cont *c, int iters)
             tp_count("cont.step_capped", 1);
         }
     }
-    c->ds = fmin(c->o.ds_max, c->ds);
+    /* Within [ds_min, ds_max]: the step control may shrink an accepted
+     * step's successor, but only rejections end a branch at ds_min. */
+    c->ds = fmax(c->o.ds_min, fmin(c->o.ds_max, c->ds));
 }
 
 /* The rule on several crossings (tp_cont_step), applied before the point's
@@ -545,6 +547,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         c->prev = c->cur;
         memcpy(c->x, c->xn, sizeof(double) * n);
         memcpy(c->tx, c->txn, sizeof(double) * n);
+        c->why[0] = 0; /* a later ds_min stop names its own rejections only */
         c->lam = ln;
         c->tl = tln;
         np.tl = tln;

@@ -25,8 +25,9 @@
  * decided on the point's inertia before its eigen-solve, the same decision
  * at less cost), or when the corrector fails (no convergence in corr_maxit
  * iterations, growing residual, non-finite values); it stays within
- * [ds_min, ds_max], and a step below ds_min stops the branch with
- * TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the steps that
+ * [ds_min, ds_max] (a hard step's successor shrinks to ds_min at the
+ * least), and a rejection that halves the step below ds_min stops the
+ * branch with TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the steps that
  * follow are capped at 0.8 times the one that failed, the cap rising by
  * 1.1 per easy step taken at it (arclength.c grow_capped; without it the
  * growth by 1.5 retried the failed size two points later, every time).
