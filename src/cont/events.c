@@ -14,8 +14,9 @@
  * max(|lambda|, 1e-8), or after 60 evaluations ("cont.locate_iter"); the
  * located point is the end with the smaller |f|.
  *
- * Failure modes: a corrector failure inside the bracket stops the location
- * with the bracket found so far (ev->located = 0; ev->iterations and
+ * Failure modes: a corrector failure inside the bracket (no convergence, or
+ * a numerical failure such as a singular bordered system) is retried aside,
+ * up to 6 times, and then stops the location with the bracket found so far (ev->located = 0; ev->iterations and
  * lam_bracket say how far it got); errors are returned, among them
  * TP_ERR_INTERRUPTED when opts.stop is set before an evaluation.
  */
@@ -52,6 +53,16 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
         lam = c->lam;
     } else {
         rc = tpc_correct(c, c->x_prev, c->lam_prev, c->tx_prev, c->tl_prev, s, TPC_FRESH, x, &lam, &iters, &res, &ok);
+        /* A numerical failure here is most often the bordered system's
+         * singularity at the bifurcation point itself (below), met by a
+         * sample that lands on it (a perfect pitchfork's secant does): a
+         * failed sample, retried aside, not a failed run. */
+        if (rc == TP_ERR_NUMERIC) {
+            tp_log(2, "  locate: corrector failed at s = %.6g: %s\n", s, tp_error_msg());
+            tp_error_clear();
+            tp_count("cont.locate_corrector_failed", 1);
+            return TP_OK;
+        }
         if (rc) return rc;
         /* Next to a bifurcation point the bordered Jacobian itself is
          * singular (both branches pass through it) and the corrector
@@ -221,6 +232,7 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
         ev->lam = use_hi ? c->lam : c->lam_prev;
         ev->x = xb;
     }
+    ev->w = c->w;
     ev->E = c->ops.energy(c->ops.ctx, ev->x, ev->lam);
     ev->dEdl = c->ops.dE_dlam(c->ops.ctx, ev->x, ev->lam);
     /* The critical mode: for a bifurcation the eigenvector of the crossing
