@@ -4,7 +4,8 @@
  *    the equilibrium energy along the branch (envelope theorem);
  *  - a pressurized tube's wrinkling bifurcation found, located, classified
  *    and switched, with kappa_w compared with Qiu's cubic and TFT, and
- *    switched to the same state when the known-branch reference is skipped.
+ *    switched to the same state when the known-branch reference is skipped,
+ *    and when the switch follows the bifurcated branch instead of relaxing.
  * These runs take tens of seconds; under the sanitizer build (TP_ASAN set)
  * only the first, shortest one runs.
  */
@@ -122,6 +123,7 @@ static void test_wrinkling(void **s)
      * wrinkled state - the same torque to round-off of the Newton polish
      * (ftol 1e-9 on forces of order 1e-3: far below 1e-7) - and say why it
      * had no reference, in the event and in the summary's warnings. */
+    const int ref_max_neg = c.switch_ref_max_neg;
     c.switch_ref_max_neg = 0;
     run_case(&c, "build/test-runs/wrinkling_noref");
     cJSON *ev2 = read_json("build/test-runs/wrinkling_noref/events.json");
@@ -139,6 +141,36 @@ static void test_wrinkling(void **s)
     cJSON_ArrayForEach(w, cJSON_GetObjectItem(sum2, "warnings"))
         warned |= strstr(w->valuestring, "switch_reference_max_neg = 0") != NULL;
     assert_true(warned);
+
+    /* The same run switching by following the bifurcated branch
+     * (analysis.switch_follow): the wrinkling bifurcation is supercritical
+     * here, so the branch leaves along the mode, forward and stable, and
+     * the follow stops at its first stable point past the switch angle
+     * (theta* + 0.5 deg); the polish at that angle must land on the state
+     * the relaxation found, M_hat to the polish's round-off as above, with
+     * no relaxation (no CG iteration in the switching phase). */
+    c.switch_ref_max_neg = ref_max_neg;
+    c.switch_follow = 40;
+    run_case(&c, "build/test-runs/wrinkling_follow");
+    cJSON *ev3 = read_json("build/test-runs/wrinkling_follow/events.json");
+    cJSON *sum3 = read_json("build/test-runs/wrinkling_follow/summary.json");
+    cJSON *e3 = cJSON_GetArrayItem(ev3, 0);
+    assert_non_null(e3);
+    assert_string_equal(cJSON_GetObjectItem(e3, "classification")->valuestring, "wrinkling");
+    cJSON *sw3 = cJSON_GetObjectItem(e3, "switch");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw3, "found")));
+    assert_int_equal(cJSON_GetObjectItem(sw3, "signs_followed")->valueint, 1);
+    assert_true(cJSON_GetObjectItem(sw3, "follow_points")->valueint >= 1);
+    assert_rel(cJSON_GetObjectItem(sw3, "M_hat")->valuedouble, cJSON_GetObjectItem(sw, "M_hat")->valuedouble, 1e-7);
+    assert_rel(cJSON_GetObjectItem(sw3, "A")->valuedouble, cJSON_GetObjectItem(sw, "A")->valuedouble, 1e-6);
+    cJSON *ph3, *sw_ph3 = NULL;
+    cJSON_ArrayForEach(ph3, cJSON_GetObjectItem(sum3, "phases"))
+        if (!strcmp(cJSON_GetObjectItem(ph3, "name")->valuestring, "branch switching")) sw_ph3 = ph3;
+    assert_non_null(sw_ph3);
+    cJSON *cnt3 = cJSON_GetObjectItem(sw_ph3, "counters");
+    assert_null(cJSON_GetObjectItem(cnt3, "relax.calls"));
+    cJSON_Delete(ev3);
+    cJSON_Delete(sum3);
     cJSON_Delete(ev2);
     cJSON_Delete(sum2);
     cJSON_Delete(ev);

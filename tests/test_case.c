@@ -51,8 +51,8 @@ static void test_table_covers_struct(void **state)
 {
     int n;
     const tp_option *t = tp_options(&n);
-    /* Every field of tp_case except name and source is one key: 50 of them. */
-    assert_int_equal(n, 50);
+    /* Every field of tp_case except name and source is one key: 51 of them. */
+    assert_int_equal(n, 51);
     for (int i = 0; i < n; i++) {
         size_t want = t[i].type == TP_OPT_DOUBLE ? sizeof(double)
                     : t[i].type == TP_OPT_LONG   ? sizeof(long)

@@ -406,6 +406,92 @@ static tp_cont *locate_first_bifurcation(const tp_cont_ops *ops, const tp_cont_o
     return c;
 }
 
+/* ---- subcritical pitchfork: E = a(l) u^2/2 - u^4/4 + u^6/6 + (v - 0.2 u^2)^2/2
+ * with a(l) = (1 - l^3)/3 (not linear in l, so that no secant of the
+ * location lands on l = 1 exactly, where this perfect problem's bordered
+ * matrix is singular: g_l = 0 on the trivial branch). The trivial branch
+ * u = v = 0 loses stability at l = 1 (mode (1, 0)). Off it v = 0.2 u^2 and
+ * u^4 - u^2 + a(l) = 0: u^2 = (1 -+ sqrt(1 - 4 a))/2, the - root unstable,
+ * from the bifurcation back to a fold at a = 1/4 (l = 4^(-1/3) = 0.63,
+ * u^2 = 1/2), the + root stable, forward from it. */
+static double sp_a(double l) { return (1 - l * l * l) / 3; }
+static double sp_E(const double *x, double l, void *p)
+{
+    const double u = x[0], w = x[1] - 0.2 * x[0] * x[0];
+    return sp_a(l) * u * u / 2 - u * u * u * u / 4 + u * u * u * u * u * u / 6 + w * w / 2;
+}
+static void sp_g(const double *x, double l, double *g, void *p)
+{
+    const double u = x[0], w = x[1] - 0.2 * x[0] * x[0];
+    g[0] = sp_a(l) * u - u * u * u + u * u * u * u * u - 0.4 * u * w;
+    g[1] = w;
+}
+static void sp_gl(const double *x, double l, double *g, void *p) { g[0] = -l * l * x[0]; g[1] = 0; }
+static double sp_El(const double *x, double l, void *p) { return -l * l * x[0] * x[0] / 2; }
+static void sp_H(const double *x, double l, double *H, void *p)
+{
+    const double u = x[0], v = x[1];
+    H[0] = sp_a(l) - 3 * u * u + 5 * u * u * u * u - 0.4 * v + 0.24 * u * u;
+    H[1] = H[2] = -0.4 * u;
+    H[3] = 1;
+}
+
+/* The switch that follows the bifurcated branch (ev->follow_steps): at a
+ * subcritical pitchfork, the perturbed state polished by Newton at l = 1.05
+ * (no relaxation) falls back onto the unstable trivial branch, and the
+ * switch finds nothing; followed, the branch runs back through its fold at
+ * l = 0.63 and forward, stable, past 1.05, and the polished state is the +
+ * root there to the corrector's tolerance. */
+static void test_follow_subcritical(void **s)
+{
+    dense d = { .n = 2, .E = sp_E, .g = sp_g, .gl = sp_gl, .El = sp_El, .H = sp_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.lam_min = 0;
+    o.lam_max = 3;
+    double x0[2] = { 0, 0 };
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.5);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev = 0;
+    tp_event e;
+    memset(&e, 0, sizeof e);
+    for (int k = 0; k < 100 && ev != TP_EVENT_BIFURCATION; k++)
+        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+    assert_int_equal(ev, TP_EVENT_BIFURCATION);
+    if (tp_cont_locate(c, ev, &e) != TP_OK) fail_msg("locate: %s", tp_error_msg());
+    assert_rel(e.lam, 1.0, 1e-8);
+    assert_true(e.w > 0);
+    const double dl = 0.05, l = e.lam + dl, u2 = (1 + sqrt(1 - 4 * sp_a(l))) / 2;
+    double xref[2] = { 0, 0 }, xs[2], Es;
+    const double Eref = sp_E(xref, l, NULL);
+    int found = -1;
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dl, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_int_equal(found, TP_SWITCH_NONE);
+    const long p0 = tp_counter_get("switch.follow_points"), r0 = tp_counter_get("switch.follow_reached");
+    e.follow_steps = 200;
+    e.mirror_signs = 1; /* u -> -u */
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dl, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_int_equal(found, TP_SWITCH_FOUND);
+    assert_int_equal(tp_counter_get("switch.follow_reached") - r0, 1);
+    /* back to 0.63 and forward past 1.05 at steps of at most ds_max = 0.2 */
+    assert_true(tp_counter_get("switch.follow_points") - p0 >= 4);
+    assert_close(xs[0] * xs[0], u2, 1e-9);
+    assert_close(xs[1], 0.2 * u2, 1e-9);
+    assert_close(Es, sp_E(xs, l, NULL), 1e-15);
+    assert_true(Es < Eref);
+    /* Too few points to come round the fold: it gives up and the switch
+     * falls back on its relaxation (here none: nothing found, as above). */
+    e.follow_steps = 2;
+    const long f0 = tp_counter_get("switch.follow_failed");
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, dl, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_int_equal(found, TP_SWITCH_NONE);
+    assert_int_equal(tp_counter_get("switch.follow_failed") - f0, 1);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
 static void test_elastica_pitchfork(void **s)
 {
     elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 }; /* Lc = 1 */
@@ -1254,6 +1340,7 @@ int main(void)
     const struct CMUnitTest t[] = {
         cmocka_unit_test(test_fold_from_unstable),
         cmocka_unit_test(test_shrink_stops_at_ds_min),
+        cmocka_unit_test(test_follow_subcritical),
         cmocka_unit_test(test_fold_from_stable),
         cmocka_unit_test(test_tangent_after_shifted_eigs),
         cmocka_unit_test(test_start_on_the_fold),

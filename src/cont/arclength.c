@@ -352,6 +352,21 @@ int tp_cont_describe(tp_cont *c, tp_cont_point *pt)
     return TP_OK;
 }
 
+int tp_cont_start_along(tp_cont *c, const double *tx, double tl, double w, tp_cont_point *pt)
+{
+    int rc = tpc_describe_at(c, c->x, c->lam, &c->cur);
+    if (!rc) rc = c->ops.gradient(c->ops.ctx, c->x, c->lam, c->g);
+    if (rc) return rc;
+    c->cur.res = tpc_rms(c, c->g);
+    c->w = w;
+    memcpy(c->tx, tx, sizeof(double) * c->n);
+    c->tl = tl;
+    c->cur.tl = tl;
+    c->have_tangent = 1;
+    *pt = c->cur;
+    return TP_OK;
+}
+
 void tp_cont_snapshot(const tp_cont *c, tp_cont_state *s)
 {
     *s = (tp_cont_state){ .tx = c->tx, .warm = c->warm, .tl = c->tl, .w = c->w, .ds = c->ds, .ds_cap = c->ds_cap };

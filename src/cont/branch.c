@@ -21,13 +21,23 @@
  * did not fall back onto the known branch). The rejection reasons are
  * counted ("switch.rejected_*") and logged. Where
  * the caller knows the two signs to be mirror images (ev->mirror_signs:
- * a symmetric state, an antisymmetric mode), the + sign alone.
+ * a symmetric state, an antisymmetric mode), the + sign alone. With
+ * ev->follow_steps a sign's perturbed state comes from following the
+ * bifurcated branch (follow, below) rather than from the relaxation, which
+ * remains the fallback.
  */
 #include "cont/cont_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
 
 static double rmsn(const double *v, int n, double nnode)
 {
@@ -108,6 +118,107 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
     return rc;
 }
 
+/* The follow: the bifurcated branch from (ev->x, ev->lam), left along
+ * sgn times the critical mode by a first step of RMS length amp, traced by
+ * the continuation until a stable point (no negative eigenvalue) at lambda
+ * >= lam_t; x then holds the secant between that point and the one before
+ * it at lam_t (the point itself where lam_t is not between them), for the
+ * polish. A subcritical pitchfork's branch runs back in lambda, unstable,
+ * to its fold and then forward, stable: the state a relaxation reaches only
+ * through a long descent at fixed lambda.
+ *
+ * The first step is taken alone, on the hyperplane of the mode's amplitude
+ * (predictor along the mode, lambda free), with no limit on the tangent's
+ * turn: the branch leaves the bifurcation point along the mode but turns
+ * towards lambda within a small amplitude (lambda - lambda* ~ c a^2 with c
+ * large in the arc-length units: at the quick start's wrinkling, 1.5 rad
+ * at a tenth of an edge), and the turn limit would cut that step to round-
+ * off. The branch is then continued from that point with its own tangent,
+ * oriented away from the bifurcation, under the usual step control; so the
+ * tangent rule keeps it on the branch and off the known one through the
+ * bifurcation point.
+ *
+ * *ok = 0 (x unchanged) when it reaches no such point within
+ * ev->follow_steps points, or the continuation gives up or fails
+ * numerically (logged; the caller relaxes instead); other errors (a stop
+ * signal, memory) are returned. */
+static int follow(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, int sgn, double lam_t,
+                  double amp, double *x, int *ok)
+{
+    const int n = ops->n;
+    *ok = 0;
+    double *tx = tp_malloc(sizeof(double) * n), *xp = tp_malloc(sizeof(double) * n);
+    if (!tx || !xp) { free(tx); free(xp); return TP_ERR_NOMEM; }
+    const double mm = sqrt(ev->w * dot(ev->mode, ev->mode, n));
+    for (int i = 0; i < n; i++) tx[i] = sgn * ev->mode[i] / mm;
+    /* |dx| = ds / sqrt(w) for a step along tx: RMS amp is ds = amp sqrt(w nnode) */
+    tp_cont_opts fo = *o, f1;
+    fo.ds0 = amp * sqrt(ev->w * ops->nnode);
+    fo.ds_max = fmax(o->ds_max, fo.ds0);
+    fo.ds_min = fmin(o->ds_min, fo.ds0);
+    f1 = fo;
+    f1.max_angle = M_PI;
+    tp_cont *c1 = tp_cont_create(ops, &f1, ev->x, ev->lam), *c = NULL;
+    tp_cont_point pt;
+    tp_reason reason = TP_CONVERGED;
+    int evk, rc = c1 ? tp_cont_start_along(c1, tx, 0, ev->w, &pt) : TP_ERR_NOMEM;
+    if (!rc) rc = tp_cont_step(c1, &pt, &evk, &reason);
+    const double ds1 = pt.ds;
+    if (!rc && reason != TP_STEP_TOO_SMALL) {
+        tp_cont_state st;
+        tp_cont_snapshot(c1, &st);
+        c = tp_cont_create(ops, &fo, tp_cont_x(c1), tp_cont_lambda(c1));
+        rc = c ? tp_cont_resume(c, &st, &pt) : TP_ERR_NOMEM;
+    }
+    tp_cont_free(&c1);
+    double lam_lo = ev->lam, lp = ev->lam;
+    const char *why = "no stable point past the switch angle";
+    if (!rc && reason == TP_STEP_TOO_SMALL) why = tp_error_msg();
+    memcpy(xp, ev->x, sizeof(double) * n);
+    int k = 0;
+    /* TP_MAXITER: the point is accepted but past lambda's range; it still
+     * counts, and ends the follow. */
+    while (!rc && reason != TP_STEP_TOO_SMALL) {
+        tp_count("switch.follow_points", 1);
+        k++;
+        lam_lo = fmin(lam_lo, pt.lam);
+        tp_log(1, "  follow (%+d) %3d: lambda %.10g, %d negative eigenvalues, ds %.3g, E %.12g\n", sgn, k, pt.lam,
+               pt.neg, k == 1 ? ds1 : pt.ds, pt.E);
+        if (pt.neg == 0 && pt.lam >= lam_t) {
+            const double *xc = tp_cont_x(c);
+            const double t = lp < lam_t ? (lam_t - lp) / (pt.lam - lp) : 1;
+            for (int i = 0; i < n; i++) x[i] = xp[i] + t * (xc[i] - xp[i]);
+            *ok = 1;
+            break;
+        }
+        if (reason == TP_MAXITER) { why = "lambda left its range"; break; }
+        if (k >= ev->follow_steps) break;
+        memcpy(xp, tp_cont_x(c), sizeof(double) * n);
+        lp = tp_cont_lambda(c);
+        if ((rc = tp_cont_step(c, &pt, &evk, &reason)) != TP_OK) break;
+        if (reason == TP_STEP_TOO_SMALL) why = tp_error_msg();
+    }
+    if (rc == TP_ERR_NUMERIC) { /* the continuation's own failure: relax instead */
+        why = tp_error_msg();
+        rc = TP_OK;
+    }
+    if (!rc) {
+        if (*ok) {
+            tp_count("switch.follow_reached", 1);
+            tp_log(1, "  follow (%+d): stable at lambda %.10g after %d points (lowest lambda %.10g)\n", sgn, pt.lam,
+                   k, lam_lo);
+        } else {
+            tp_count("switch.follow_failed", 1);
+            tp_log(1, "  follow (%+d): gave up after %d points (lowest lambda %.10g): %s; relaxing instead\n", sgn, k,
+                   lam_lo, why);
+        }
+        tp_error_clear();
+    }
+    tp_cont_free(&c);
+    free(tx); free(xp);
+    return rc;
+}
+
 int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,
                    double amp, tp_relax_fn relax, const double *x_ref, double E_ref, double min_dist,
                    double *x_out, int *found, double *E_out)
@@ -128,8 +239,12 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
     const int last = ev->mirror_signs ? 1 : -1;
     if (ev->mirror_signs) tp_count("switch.mirror_one_sign", 1);
     for (int sgn = 1; sgn >= last && !rc; sgn -= 2) {
-        for (int i = 0; i < n; i++) x[i] = ev->x[i] + sgn * amp * ev->mode[i] / mr;
-        if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
+        int followed = 0;
+        if (ev->follow_steps > 0 && ev->w > 0 && (rc = follow(ops, o, ev, sgn, lam, amp, x, &followed)) != TP_OK) break;
+        if (!followed) {
+            for (int i = 0; i < n; i++) x[i] = ev->x[i] + sgn * amp * ev->mode[i] / mr;
+            if (relax && (rc = relax(ops->ctx, x, lam)) != TP_OK) break;
+        }
         int it;
         double res;
         if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, 0, &it, &res)) != TP_OK) break;

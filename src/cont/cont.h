@@ -151,6 +151,9 @@ typedef struct tp_event {
     int located;              /* the bracket narrowed to event_tol (else a corrector failure stopped it) */
     int mirror_signs;         /* set by the caller: x +- a mode are images of each other under a symmetry
                                  of the problem, so tp_cont_switch relaxes the + sign alone */
+    double w;                 /* the located branch's arc-length weight on x (tp_cont_switch's follow) */
+    int follow_steps;         /* set by the caller: tp_cont_switch first follows the bifurcated
+                                 branch for up to this many points (0: relaxes at once) */
 } tp_event;
 
 typedef struct tp_cont tp_cont;
@@ -179,6 +182,13 @@ const tp_cont_point *tp_cont_current(const tp_cont *c);
 /* Evaluates the current point's description (energy, inertia, eigenvalues);
  * used for the first point of a branch. */
 int tp_cont_describe(tp_cont *c, tp_cont_point *pt);
+/* A branch that leaves its first point along a given unit tangent (tx, tl)
+ * in the arc-length norm of weight w (w |tx|^2 + tl^2 = 1): describes the
+ * point without computing its own tangent, which at a bifurcation point is
+ * not unique (the bordered system is singular there). The next tp_cont_step
+ * predicts along (tx, tl). Used to leave a bifurcation along its critical
+ * mode (tp_cont_switch's follow). */
+int tp_cont_start_along(tp_cont *c, const double *tx, double tl, double w, tp_cont_point *pt);
 
 /* Checkpoints: what the next step depends on beyond x and lambda (the unit
  * tangent, the norm's weight, the step and its cap, the eigen warm start). Restoring
@@ -220,7 +230,14 @@ int tp_cont_count_negative(const tp_cont_ops *ops, const double *x, double lam, 
  * below E_ref and farther than min_dist, unconverged or unstable: x_out and
  * *E_out are then the lowest such candidate, the evidence of a snap (no
  * stable state near the branch; the relaxation ran off toward a distant one).
- * Otherwise TP_SWITCH_NONE. */
+ * Otherwise TP_SWITCH_NONE. With ev->follow_steps > 0 each sign is first
+ * followed along the bifurcated branch instead of relaxed (branch.c: a
+ * first step on the mode's amplitude hyperplane, then the continuation,
+ * through the branch's fold where the pitchfork is subcritical) to its
+ * first stable point at lambda >= ev->lam + dlam, whose secant at that
+ * lambda is polished and judged as a relaxed state is; a sign whose follow
+ * gives up within follow_steps points is relaxed (counted
+ * "switch.follow_points", "switch.follow_reached", "switch.follow_failed"). */
 enum { TP_SWITCH_NONE = 0, TP_SWITCH_FOUND = 1, TP_SWITCH_RUNAWAY = 2 };
 typedef int (*tp_relax_fn)(void *ctx, double *x, double lam);
 int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,

@@ -76,6 +76,7 @@ typedef struct tp_case {
     double switch_amp;       /* RMS perturbation, in mean edges */
     double switch_dtheta_deg;/* relaxation angle past the event */
     int switch_ref_max_neg;  /* known-branch reference only up to this many negative modes */
+    int switch_follow;       /* points of the bifurcated branch followed before relaxing (0: relax) */
     long relax_maxiter;      /* CG iterations per relaxation */
     int relax_descent;       /* TP_DESCENT_*: the relaxation's descent after CG */
     int relax_precond;       /* TP_PRECOND_*: L-BFGS's P where H is indefinite */

@@ -144,6 +144,8 @@ static const tp_option table[] = {
      RESUME, .help = "lid angle past the event at which the perturbed state is relaxed"},
     {"analysis", "switch_reference_max_neg", TP_OPT_INT, "8", "1", GE(0), LE(1e6), F(switch_ref_max_neg),
      RESUME, .help = "switching: follow the known branch as the reference only while it has at most this many negative eigenvalues"},
+    {"analysis", "switch_follow", TP_OPT_INT, "0", "1", GE(0), LE(100000), F(switch_follow),
+     RESUME, .help = "switching at a bifurcation: follow the bifurcated branch from the critical mode (through its fold, if subcritical) for up to this many points to a stable state past the switch angle, relaxing only if that gives up (0: relax at once)"},
     {"analysis", "relax_maxiter", TP_OPT_LONG, "300", "1", GE(1), LE(1e8), F(relax_maxiter),
      RESUME, .help = "nonlinear CG iterations of a relaxation before the Newton polish"},
     {"analysis", "relax_descent", TP_OPT_ENUM, "lbfgs", "-", .choices = descent_names, F(relax_descent),

@@ -643,6 +643,10 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         int found = 0;
         double Es = 0;
         t0 = tp_wtime();
+        /* at a bifurcation only: at a fold the mode is the known branch's own
+         * direction, and there is no other branch to follow */
+        ev.follow_steps = kind == TP_EVENT_BIFURCATION ? r->cs.switch_follow : 0;
+        const long fp0 = tp_counter_get("switch.follow_points"), fr0 = tp_counter_get("switch.follow_reached");
         rc = tp_cont_switch(&b->ops, &b->co, &ev, dl, r->cs.switch_amp * r->mesh->edge_mean, tp_tube_relax, xref,
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
         tp_time_add("events.switch", tp_wtime() - t0);
@@ -651,6 +655,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
         cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
         cJSON_AddNumberToObject(sw, "signs_relaxed", ev.mirror_signs ? 1 : 2);
+        if (ev.follow_steps > 0) {
+            /* the signs that reached a stable state along the bifurcated
+             * branch (the others were relaxed), and its points */
+            cJSON_AddNumberToObject(sw, "signs_followed", (double)(tp_counter_get("switch.follow_reached") - fr0));
+            cJSON_AddNumberToObject(sw, "follow_points", (double)(tp_counter_get("switch.follow_points") - fp0));
+        }
         cJSON_AddNumberToObject(sw, "theta_deg", (ev.lam + dl) / DEG);
         if (found == TP_SWITCH_RUNAWAY) {
             /* No stable state near the branch, but the relaxation ran
