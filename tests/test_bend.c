@@ -160,6 +160,7 @@ static void test_wrinkling(void **s)
     cJSON *sw3 = cJSON_GetObjectItem(e3, "switch");
     assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw3, "found")));
     assert_int_equal(cJSON_GetObjectItem(sw3, "signs_followed")->valueint, 1);
+    assert_int_equal(cJSON_GetObjectItem(sw3, "signs_relaxed")->valueint, 0);
     assert_true(cJSON_GetObjectItem(sw3, "follow_points")->valueint >= 1);
     assert_rel(cJSON_GetObjectItem(sw3, "M_hat")->valuedouble, cJSON_GetObjectItem(sw, "M_hat")->valuedouble, 1e-7);
     assert_rel(cJSON_GetObjectItem(sw3, "A")->valuedouble, cJSON_GetObjectItem(sw, "A")->valuedouble, 1e-6);

@@ -654,11 +654,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         if (rc) { tp_event_clear(&ev); return rc; }
         cJSON *sw = cJSON_AddObjectToObject(e, "switch");
         cJSON_AddBoolToObject(sw, "found", found == TP_SWITCH_FOUND);
-        cJSON_AddNumberToObject(sw, "signs_relaxed", ev.mirror_signs ? 1 : 2);
+        /* the signs tried, less those that reached a stable state along
+         * the bifurcated branch (switch_follow), which were not relaxed */
+        const long followed = tp_counter_get("switch.follow_reached") - fr0;
+        cJSON_AddNumberToObject(sw, "signs_relaxed", (ev.mirror_signs ? 1 : 2) - (double)followed);
         if (ev.follow_steps > 0) {
-            /* the signs that reached a stable state along the bifurcated
-             * branch (the others were relaxed), and its points */
-            cJSON_AddNumberToObject(sw, "signs_followed", (double)(tp_counter_get("switch.follow_reached") - fr0));
+            cJSON_AddNumberToObject(sw, "signs_followed", (double)followed);
             cJSON_AddNumberToObject(sw, "follow_points", (double)(tp_counter_get("switch.follow_points") - fp0));
         }
         cJSON_AddNumberToObject(sw, "theta_deg", (ev.lam + dl) / DEG);
