@@ -16,9 +16,10 @@
  *
  * Failure modes: a corrector failure inside the bracket (no convergence, or
  * a numerical failure such as a singular bordered system) is retried aside,
- * up to 6 times, and then stops the location with the bracket found so far (ev->located = 0; ev->iterations and
- * lam_bracket say how far it got); errors are returned, among them
- * TP_ERR_INTERRUPTED when opts.stop is set before an evaluation.
+ * up to 6 times, and then stops the location with the bracket found so far
+ * (ev->located = 0; ev->iterations and lam_bracket say how far it got);
+ * errors are returned, among them TP_ERR_INTERRUPTED when opts.stop is set
+ * before an evaluation.
  */
 #include "cont/cont_internal.h"
 
