@@ -32,13 +32,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static double dot(const double *a, const double *b, int n)
-{
-    double s = 0;
-    for (int i = 0; i < n; i++) s += a[i] * b[i];
-    return s;
-}
-
 static double rmsn(const double *v, int n, double nnode)
 {
     double s = 0;
@@ -149,7 +142,7 @@ static int follow(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event 
     *ok = 0;
     double *tx = tp_malloc(sizeof(double) * n), *xp = tp_malloc(sizeof(double) * n);
     if (!tx || !xp) { free(tx); free(xp); return TP_ERR_NOMEM; }
-    const double mm = sqrt(ev->w * dot(ev->mode, ev->mode, n));
+    const double mm = sqrt(ev->w * tpc_dot(ev->mode, ev->mode, n));
     for (int i = 0; i < n; i++) tx[i] = sgn * ev->mode[i] / mm;
     /* |dx| = ds / sqrt(w) for a step along tx: RMS amp is ds = amp sqrt(w nnode) */
     tp_cont_opts fo = *o, f1;
