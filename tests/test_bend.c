@@ -62,6 +62,25 @@ static void test_torque_envelope(void **s)
     cJSON_Delete(sum);
 }
 
+/* Runs the case into dir and reads its events.json and summary.json (*ev,
+ * *sum: the caller frees them); returns the first event, checked to be a
+ * bifurcation classified wrinkling whose switch found a stable state. */
+static cJSON *run_wrinkling(tp_case *c, const char *dir, cJSON **ev, cJSON **sum)
+{
+    char p[1200];
+    run_case(c, dir);
+    snprintf(p, sizeof p, "%s/events.json", dir);
+    *ev = read_json(p);
+    snprintf(p, sizeof p, "%s/summary.json", dir);
+    *sum = read_json(p);
+    cJSON *e = cJSON_GetArrayItem(*ev, 0);
+    assert_non_null(e);
+    assert_string_equal(cJSON_GetObjectItem(e, "kind")->valuestring, "bifurcation");
+    assert_string_equal(cJSON_GetObjectItem(e, "classification")->valuestring, "wrinkling");
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(cJSON_GetObjectItem(e, "switch"), "found")));
+    return e;
+}
+
 /* The quick-start scene (cases/quickstart.ini: alpha = 0.005, p_hat = 0.08,
  * p_hat/2 = 4 x 2 alpha, L = 6 R0, 6.3 edges per wavelength): the
  * fundamental branch loses stability by wrinkling on the compressed side;
@@ -78,20 +97,13 @@ static void test_wrinkling(void **s)
     assert_int_equal(tp_case_read(&c, "cases/quickstart.ini"), TP_OK);
     c.write_states = 0;
     c.theta_max_deg = 12.5;
-    run_case(&c, "build/test-runs/wrinkling");
-    cJSON *ev = read_json("build/test-runs/wrinkling/events.json");
-    cJSON *sum = read_json("build/test-runs/wrinkling/summary.json");
-    assert_true(cJSON_GetArraySize(ev) >= 1);
-    cJSON *e = cJSON_GetArrayItem(ev, 0);
-    assert_string_equal(cJSON_GetObjectItem(e, "kind")->valuestring, "bifurcation");
-    assert_string_equal(cJSON_GetObjectItem(e, "classification")->valuestring, "wrinkling");
+    cJSON *ev, *sum, *e = run_wrinkling(&c, "build/test-runs/wrinkling", &ev, &sum);
     double lo = cJSON_GetObjectItem(e, "theta_bracket_deg_lo")->valuedouble;
     double hi = cJSON_GetObjectItem(e, "theta_bracket_deg_hi")->valuedouble;
     assert_true(fabs(hi - lo) <= 1e-6 * hi * 1.0001 + 1e-12);
     cJSON *m = cJSON_GetObjectItem(e, "mode");
     assert_true(fabs(cJSON_GetObjectItem(m, "phi_peak_deg")->valuedouble + 90) < 30); /* compressed side */
     cJSON *sw = cJSON_GetObjectItem(e, "switch");
-    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw, "found")));
     cJSON *res = cJSON_GetObjectItem(sum, "results");
     double p_hat = cJSON_GetObjectItem(res, "p_hat")->valuedouble;
     double alpha = cJSON_GetObjectItem(cJSON_GetObjectItem(res, "theory"), "alpha")->valuedouble;
@@ -125,16 +137,10 @@ static void test_wrinkling(void **s)
      * had no reference, in the event and in the summary's warnings. */
     const int ref_max_neg = c.switch_ref_max_neg;
     c.switch_ref_max_neg = 0;
-    run_case(&c, "build/test-runs/wrinkling_noref");
-    cJSON *ev2 = read_json("build/test-runs/wrinkling_noref/events.json");
-    cJSON *sum2 = read_json("build/test-runs/wrinkling_noref/summary.json");
-    cJSON *e2 = cJSON_GetArrayItem(ev2, 0);
-    assert_non_null(e2);
+    cJSON *ev2, *sum2, *e2 = run_wrinkling(&c, "build/test-runs/wrinkling_noref", &ev2, &sum2);
     assert_string_equal(cJSON_GetObjectItem(e2, "reference")->valuestring, "skipped");
     assert_null(cJSON_GetObjectItem(e2, "reference_negative_eigenvalues"));
-    assert_string_equal(cJSON_GetObjectItem(e2, "classification")->valuestring, "wrinkling");
     cJSON *sw2 = cJSON_GetObjectItem(e2, "switch");
-    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw2, "found")));
     assert_rel(cJSON_GetObjectItem(sw2, "M_hat")->valuedouble, cJSON_GetObjectItem(sw, "M_hat")->valuedouble, 1e-7);
     int warned = 0;
     cJSON *w;
@@ -151,14 +157,8 @@ static void test_wrinkling(void **s)
      * no relaxation (no CG iteration in the switching phase). */
     c.switch_ref_max_neg = ref_max_neg;
     c.switch_follow = 40;
-    run_case(&c, "build/test-runs/wrinkling_follow");
-    cJSON *ev3 = read_json("build/test-runs/wrinkling_follow/events.json");
-    cJSON *sum3 = read_json("build/test-runs/wrinkling_follow/summary.json");
-    cJSON *e3 = cJSON_GetArrayItem(ev3, 0);
-    assert_non_null(e3);
-    assert_string_equal(cJSON_GetObjectItem(e3, "classification")->valuestring, "wrinkling");
+    cJSON *ev3, *sum3, *e3 = run_wrinkling(&c, "build/test-runs/wrinkling_follow", &ev3, &sum3);
     cJSON *sw3 = cJSON_GetObjectItem(e3, "switch");
-    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(sw3, "found")));
     assert_int_equal(cJSON_GetObjectItem(sw3, "signs_followed")->valueint, 1);
     assert_int_equal(cJSON_GetObjectItem(sw3, "signs_relaxed")->valueint, 0);
     assert_true(cJSON_GetObjectItem(sw3, "follow_points")->valueint >= 1);

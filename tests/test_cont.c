@@ -216,6 +216,15 @@ static void run_fold(double u0, int dir)
     assert_true(tp_cont_x(c)[0] * u0 < 0);
     tp_cont_free(&c);
 }
+/* The fold's branch from (u, v, l) = (1, 0.3, 2) on its stable side. */
+static tp_cont *fold_upper_start(const tp_cont_ops *ops, const tp_cont_opts *o)
+{
+    double x0[2] = { 1.0, 0.3 };
+    tp_cont *c = tp_cont_create(ops, o, x0, 2.0);
+    assert_non_null(c);
+    return c;
+}
+
 /* The step control's shrink after a hard step stops at ds_min: only
  * rejections end a branch there. corr_target 0 makes every step of more
  * than two corrector iterations "hard" (ds *= 0.7), and ds_min = 0.9 ds0
@@ -229,9 +238,7 @@ static void test_shrink_stops_at_ds_min(void **s)
     o.corr_target = 0;
     o.ds_min = 0.9 * o.ds0;
     o.direction = -1;
-    double x0[2] = { 1.0, 0.3 };
-    tp_cont *c = tp_cont_create(&ops, &o, x0, 2.0);
-    assert_non_null(c);
+    tp_cont *c = fold_upper_start(&ops, &o);
     int ev, hard = 0;
     tp_reason why;
     tp_cont_point pt;
@@ -262,9 +269,7 @@ static void test_tangent_after_shifted_eigs(void **s)
     tp_cont_ops ops = dense_ops(&d);
     tp_cont_opts o = base_opts();
     o.direction = -1;
-    double x0[2] = { 1.0, 0.3 };
-    tp_cont *c = tp_cont_create(&ops, &o, x0, 2.0);
-    assert_non_null(c);
+    tp_cont *c = fold_upper_start(&ops, &o);
     int ev, checked = 0;
     tp_reason why;
     tp_cont_point pt;
