@@ -945,13 +945,18 @@ static int cholmod_probe(scene *s, int reps, int simplicial, cJSON *o, double *t
      * return), with --simplicial CHOLMOD's simplicial LDL^T (tp_hess's
      * fallback before ldlt.c: 149 s at 113k), and the supernodal LL^T with
      * the fewest-flops ordering when that is not the one CHOLMOD selects. */
-    const char *pname[3] = { "supernodal_llt", "simplicial_ldlt", "supernodal_llt_fewest_flops" };
-    for (int path = 0; path < 3 && !rc; path++) {
+    const char *pname[4] = { "supernodal_llt", "simplicial_ldlt", "supernodal_llt_fewest_flops",
+                             "supernodal_llt_cholmod_nrelax" };
+    const size_t nrelax_default[3] = { cc.nrelax[0], cc.nrelax[1], cc.nrelax[2] };
+    for (int path = 0; path < 4 && !rc; path++) {
         if ((path == 1 && !simplicial) || (path == 2 && best == selected)) continue;
         cc.nmethods = path == 2 ? 1 : 0;
         cc.method[0] = m0;
         if (path == 2) cc.method[0].ordering = best;
         cc.supernodal = path == 1 ? CHOLMOD_SIMPLICIAL : CHOLMOD_SUPERNODAL;
+        /* tp_hess's amalgamation (linalg.h), and on path 3 CHOLMOD's own for the comparison */
+        const size_t nrelax_tp[3] = { TP_NRELAX_0, TP_NRELAX_1, TP_NRELAX_2 };
+        for (int q = 0; q < 3; q++) cc.nrelax[q] = path == 3 ? nrelax_default[q] : nrelax_tp[q];
         cc.final_asis = 1;
         cc.final_ll = 0;
         cc.quick_return_if_not_posdef = 1;
@@ -963,6 +968,7 @@ static int cholmod_probe(scene *s, int reps, int simplicial, cJSON *o, double *t
         cJSON *pj = cJSON_AddObjectToObject(o, pname[path]);
         cJSON_AddBoolToObject(pj, "is_super", L->is_super);
         jnum(pj, "lnz", cc.lnz);
+        jnum(pj, "stored_entries", (double)L->xsize); /* lnz plus the zeros amalgamation adds */
         const double fl = cc.fl;
         /* A + beta I: beta = 0 first; for an LL^T of an indefinite A (the
          * time measured is then that of a factorization stopped at column

@@ -19,9 +19,13 @@
  *    angle with the torque halved (measured: 0.164 -> 0.082 M_hat); any
  *    drop of more than 5% is classified "collapse", and the run goes on
  *    along the collapsed branch, stable, its torque below 95% of the
- *    event's; the first sign's Newton finish stops on the force modulo
- *    the roll (its asymmetric state's whole force is held above ftol by
- *    the lattice's roll torque, solve.h tp_stop_force).
+ *    event's. Which collapsed state each sign's 300 CG iterations reach
+ *    is decided by round-off (that CG is chaotic in its start), so no check
+ *    depends on it: with CHOLMOD's default supernodes the first sign ended
+ *    on an asymmetric state whose whole force the lattice's roll torque
+ *    holds above ftol (its Newton finish stopped on the force modulo the
+ *    roll, solve.h tp_stop_force); with tubepath's larger supernodes
+ *    (linalg.h TP_NRELAX) on one whose whole force converges.
  * test_collapse_p0_flip repeats it with L-BFGS's factor flipping the
  * negative curvature (analysis.relax_precond = flip): the same checks, and
  * the flip must have run, sufficed, and let the first sign's L-BFGS end
@@ -102,16 +106,6 @@ static void check_collapsed(int precond, const char *dir)
         if (at(&t, i, "theta_deg") > th_w && at(&t, i, "neg") == 0 && at(&t, i, "M_hat") < 0.95 * M_w) ncol++;
     print_message("collapsed branch: %d stable rows below 95%% of the event's torque %.4f\n", ncol, M_w);
     assert_true(ncol >= 1);
-    if (precond == TP_PRECOND_SHIFT) {
-        /* the first sign's collapsed state is asymmetric: the lattice's roll
-         * torque holds its whole force above ftol (3.2e-9), and its Newton
-         * finish stopped on the force modulo the roll (solve.h
-         * tp_stop_force) instead of drifting along the roll to its cap */
-        cJSON *cnt = cJSON_GetObjectItem(sum, "counters");
-        cJSON *held = cJSON_GetObjectItem(cnt, "relax.stopped_modulo_roll");
-        assert_non_null(held);
-        assert_true(held->valuedouble >= 1);
-    }
     if (precond == TP_PRECOND_FLIP) {
         /* the flip ran and sufficed, and the first sign's L-BFGS reached the
          * stable collapsed state by itself (with the shift it stops at its

@@ -200,6 +200,9 @@ static int analyse(tp_hess *H)
     if (H->L) return TP_OK;
     cholmod_common *cc = &H->cc;
     cc->supernodal = CHOLMOD_SUPERNODAL;
+    cc->nrelax[0] = TP_NRELAX_0;
+    cc->nrelax[1] = TP_NRELAX_1;
+    cc->nrelax[2] = TP_NRELAX_2;
     H->L = cholmod_l_analyze(H->A, cc);
     if (!H->L) {
         int code = cc->status == CHOLMOD_OUT_OF_MEMORY ? TP_ERR_NOMEM : TP_ERR_INTERNAL;

@@ -26,6 +26,14 @@ typedef struct tp_hess tp_hess;
 /* The threads OpenBLAS (the factorizations' BLAS) runs with. */
 int tp_blas_threads(void);
 
+/* CHOLMOD's supernodal amalgamation (Common->nrelax) as the analysis sets it
+ * (factor.c): supernodes of up to 16 columns merge whatever zeros they add,
+ * up to 64 and 256 columns within zrelax's bounds (CHOLMOD's defaults 4, 16,
+ * 48 and its zrelax kept). Larger supernodes run BLAS-3 longer: at 113k
+ * vertices the LL^T is 1.14 times faster for 5% more memory
+ * (docs/DECISIONS.md, "Larger supernodes"). */
+enum { TP_NRELAX_0 = 16, TP_NRELAX_1 = 64, TP_NRELAX_2 = 256 };
+
 enum { TP_FACTOR_LLT = 0,   /* supernodal Cholesky of the sparse part plus a few
                                one-vertex terms that SMW takes back out ("lifts",
                                factor.c): the exact inertia and a usable factorization
