@@ -82,9 +82,16 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
     out->lam = lam;
     tp_count("cont.locate_iter", 1);
     tp_factor_info fi;
-    /* The inertia: with eigenpairs, after them, from the eigen-solve's own
-     * factorization where that is the point's (ops.factored, arclength.c's
-     * describe). */
+    /* The inertia, where the test function is not an eigenvalue (a fold,
+     * or no eigen-solver). With eigenpairs it is only logged: from the
+     * eigen-solve's own factorization where that is the point's
+     * (ops.factored), else counted from the eigenvalues, which lie above
+     * the eigen-solve's shift and so are the smallest (-1 when all those
+     * computed are negative). A factorization for it alone cost an LDL^T
+     * at every sample past the crossing, where H is indefinite
+     * (docs/DECISIONS.md, "A location's samples take no inertia"). Every
+     * inner sample's corrector starts fresh (TPC_FRESH), so nothing
+     * depends on the factorization a sample leaves. */
     const int eig_first = kind != TP_EVENT_FOLD && c->ops.eigs;
     if (!eig_first) {
         if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
@@ -101,10 +108,13 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
         if (k > 16) k = 16;
         int got = c->ops.eigs(c->ops.ctx, x, lam, k, c->warm, evals, evecs);
         if (got < 0) return -got;
-        if (!(c->ops.factored && c->ops.factored(c->ops.ctx, &fi)) &&
-            (rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK)
-            return rc;
-        out->neg = fi.neg;
+        if (c->ops.factored && c->ops.factored(c->ops.ctx, &fi)) {
+            out->neg = fi.neg;
+        } else {
+            int neg = 0;
+            while (neg < got && evals[neg] < 0) neg++;
+            out->neg = neg < got ? neg : -1;
+        }
         if (got <= kidx) {
             tp_log(2, "  locate: %d of %d eigenvalues converged at lambda = %.10g\n", got, k, lam);
             tp_count("cont.locate_eigs_failed", 1);
