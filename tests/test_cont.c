@@ -497,6 +497,73 @@ static void test_follow_subcritical(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a polish that reaches a saddle: E = k a^2/2 - eps b^2/2 + c a^2 b^2 + q b^4
+ * The origin is a saddle (curvatures k and -eps); on its stable manifold
+ * b = 0 the points with 2 c a^2 > eps are stable (definite H), and from any
+ * of them Newton's first step, -k a / k, lands on the saddle exactly. A
+ * relaxation that stopped at (a0, 0), within ftol, is the stable state a
+ * switch wants; its polish ends on the saddle (tp_cont_switch's
+ * keep_relaxed, the 113k onset's failure in miniature). */
+static const double ps_k = 1e-3, ps_eps = 0.1, ps_c = 1, ps_q = 1, ps_a0 = 0.5;
+static double ps_E(const double *x, double l, void *p)
+{
+    const double a = x[0], b = x[1];
+    return ps_k * a * a / 2 - ps_eps * b * b / 2 + ps_c * a * a * b * b + ps_q * b * b * b * b;
+}
+static void ps_g(const double *x, double l, double *g, void *p)
+{
+    const double a = x[0], b = x[1];
+    g[0] = ps_k * a + 2 * ps_c * a * b * b;
+    g[1] = -ps_eps * b + 2 * ps_c * a * a * b + 4 * ps_q * b * b * b;
+}
+static void ps_gl(const double *x, double l, double *g, void *p) { g[0] = g[1] = 0; }
+static double ps_El(const double *x, double l, void *p) { return 0; }
+static void ps_H(const double *x, double l, double *H, void *p)
+{
+    const double a = x[0], b = x[1];
+    H[0] = ps_k + 2 * ps_c * b * b;
+    H[1] = H[2] = 4 * ps_c * a * b;
+    H[3] = -ps_eps + 2 * ps_c * a * a + 12 * ps_q * b * b;
+}
+static int ps_relax(void *ctx, double *x, double lam)
+{
+    x[0] = ps_a0;
+    x[1] = 0;
+    return TP_OK;
+}
+
+static void test_switch_polish_undone(void **s)
+{
+    dense d = { .n = 2, .E = ps_E, .g = ps_g, .gl = ps_gl, .El = ps_El, .H = ps_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    /* the relaxed state's RMS force k a0 / sqrt(2) = 3.5e-4 meets ftol 1e-3 */
+    o.ftol = 1e-3;
+    double xe[2] = { 1, 0 }, mode[2] = { 0, 1 }, xs[2] = { 0, 0 }, Es = 0;
+    tp_event e;
+    memset(&e, 0, sizeof e);
+    e.kind = TP_EVENT_BIFURCATION;
+    e.x = xe;
+    e.mode = mode;
+    e.mirror_signs = 1; /* b -> -b: one sign */
+    const double Eref = ps_E(xe, 0, NULL);
+    int found = -1;
+    const long u0 = tp_counter_get("switch.polish_undone");
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, 0, 0.1, ps_relax, xe, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_int_equal(found, TP_SWITCH_FOUND);
+    assert_int_equal(tp_counter_get("switch.polish_undone") - u0, 1);
+    assert_true(xs[0] == ps_a0 && xs[1] == 0);
+    assert_close(Es, ps_k * ps_a0 * ps_a0 / 2, 1e-15);
+    /* The relaxed state must itself meet ftol: with ftol below its force
+     * the polish's saddle is not replaced, and nothing is found. */
+    o.ftol = 1e-4;
+    assert_int_equal(tp_cont_switch(&ops, &o, &e, 0, 0.1, ps_relax, xe, Eref, 1e-3, xs, &found, &Es), TP_OK);
+    assert_true(found != TP_SWITCH_FOUND);
+    assert_int_equal(tp_counter_get("switch.polish_undone") - u0, 1);
+    e.x = NULL;
+    e.mode = NULL; /* the test's own arrays */
+}
+
 static void test_elastica_pitchfork(void **s)
 {
     elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 }; /* Lc = 1 */
@@ -1346,6 +1413,7 @@ int main(void)
         cmocka_unit_test(test_fold_from_unstable),
         cmocka_unit_test(test_shrink_stops_at_ds_min),
         cmocka_unit_test(test_follow_subcritical),
+        cmocka_unit_test(test_switch_polish_undone),
         cmocka_unit_test(test_fold_from_stable),
         cmocka_unit_test(test_tangent_after_shifted_eigs),
         cmocka_unit_test(test_start_on_the_fold),

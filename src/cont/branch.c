@@ -212,6 +212,40 @@ static int follow(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event 
     return rc;
 }
 
+/* A switch candidate whose Newton polish ended unstable: the state before
+ * the polish (xr, the relaxed or followed one) is taken instead where it
+ * already met ftol and is stable by the same count. Next to a degenerate
+ * pair of modes (the symmetric and antisymmetric wrinkles of a finite
+ * tube) the relaxed state sits in a valley whose softest curvature is of
+ * order 1e-11, far below the floor shift s, and the polish's floor-shifted
+ * steps along it reach a saddle: at 113k vertices, after a switch along
+ * the symmetric mode of the onset's pair, both signs' relaxations ended
+ * stable and both polishes ended with an eigenvalue of -3e-11, and the run
+ * found no stable state (docs/DECISIONS.md, "A polish that loses
+ * stability is undone"). g: n doubles of scratch. Counted
+ * "switch.polish_undone". */
+static int keep_relaxed(const tp_cont_ops *ops, const tp_cont_opts *o, double lam, int sgn, const double *xr,
+                        double *g, double *x, double *res, double *ev1, int *nev, int *neg)
+{
+    int rc = ops->gradient(ops->ctx, xr, lam, g);
+    if (rc) return rc;
+    const double rr = rmsn(g, ops->n, ops->nnode);
+    if (!(rr < o->ftol)) return TP_OK;
+    int negr = 0, nevr = 0;
+    double evr = NAN;
+    if ((rc = tp_cont_count_negative(ops, xr, lam, 1, &evr, NULL, &nevr, &negr)) != TP_OK) return rc;
+    if (negr != 0) return TP_OK;
+    tp_log(1, "  switch (%+d): the polish ended unstable (lowest eigenvalue %.3e); the relaxed state before it "
+              "is stable (lowest %.3e, rms force %.3e) and is kept\n", sgn, *ev1, evr, rr);
+    tp_count("switch.polish_undone", 1);
+    memcpy(x, xr, sizeof(double) * ops->n);
+    *res = rr;
+    *ev1 = evr;
+    *nev = nevr;
+    *neg = 0;
+    return TP_OK;
+}
+
 int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event *ev, double dlam,
                    double amp, tp_relax_fn relax, const double *x_ref, double E_ref, double min_dist,
                    double *x_out, int *found, double *E_out)
@@ -223,7 +257,8 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         return TP_ERR_INTERNAL;
     }
     double *x = tp_malloc(sizeof(double) * n), *dx = tp_malloc(sizeof(double) * n);
-    if (!x || !dx) { free(x); free(dx); return TP_ERR_NOMEM; }
+    double *xr = tp_malloc(sizeof(double) * n);
+    if (!x || !dx || !xr) { free(x); free(dx); free(xr); return TP_ERR_NOMEM; }
     const double lam = ev->lam + dlam;
     /* Scale the mode to unit RMS per node, so amp is a displacement. */
     double mr = rmsn(ev->mode, n, ops->nnode);
@@ -240,16 +275,19 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         }
         int it;
         double res;
+        memcpy(xr, x, sizeof(double) * n);
         if ((rc = tp_cont_newton(ops, x, lam, o->ftol, o->xtol, 50, 0, &it, &res)) != TP_OK) break;
         tp_count("switch.tries", 1);
+        int neg = 0, nev = 0;
+        double ev1 = NAN;
+        if (res < o->ftol && (rc = tp_cont_count_negative(ops, x, lam, 1, &ev1, NULL, &nev, &neg)) != TP_OK) break;
+        if (res < o->ftol && neg != 0 && (rc = keep_relaxed(ops, o, lam, sgn, xr, dx, x, &res, &ev1, &nev, &neg)) != TP_OK)
+            break;
         double E = ops->energy(ops->ctx, x, lam);
         for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];
         double dist = rmsn(dx, n, ops->nnode);
         const double margin = isfinite(E_ref) ? 1e-12 * fabs(E_ref) : 0; /* E_ref = inf: no reference (a fold) */
         const int runaway = *found != TP_SWITCH_FOUND && E < E_ref - margin && dist > min_dist && E < runE;
-        int neg = 0, nev = 0;
-        double ev1 = NAN;
-        if (res < o->ftol && (rc = tp_cont_count_negative(ops, x, lam, 1, &ev1, NULL, &nev, &neg)) != TP_OK) break;
         if (!(res < o->ftol) || neg != 0) {
             if (runaway) {
                 runE = E;
@@ -279,6 +317,6 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
             *E_out = E;
         }
     }
-    free(x); free(dx);
+    free(x); free(dx); free(xr);
     return rc;
 }
