@@ -560,8 +560,6 @@ static void test_switch_polish_undone(void **s)
     assert_int_equal(tp_cont_switch(&ops, &o, &e, 0, 0.1, ps_relax, xe, Eref, 1e-3, xs, &found, &Es), TP_OK);
     assert_true(found != TP_SWITCH_FOUND);
     assert_int_equal(tp_counter_get("switch.polish_undone") - u0, 1);
-    e.x = NULL;
-    e.mode = NULL; /* the test's own arrays */
 }
 
 static void test_elastica_pitchfork(void **s)

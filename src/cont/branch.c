@@ -281,7 +281,8 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
         int neg = 0, nev = 0;
         double ev1 = NAN;
         if (res < o->ftol && (rc = tp_cont_count_negative(ops, x, lam, 1, &ev1, NULL, &nev, &neg)) != TP_OK) break;
-        if (res < o->ftol && neg != 0 && (rc = keep_relaxed(ops, o, lam, sgn, xr, dx, x, &res, &ev1, &nev, &neg)) != TP_OK)
+        if (res < o->ftol && neg != 0 &&
+            (rc = keep_relaxed(ops, o, lam, sgn, xr, dx, x, &res, &ev1, &nev, &neg)) != TP_OK)
             break;
         double E = ops->energy(ops->ctx, x, lam);
         for (int i = 0; i < n; i++) dx[i] = x[i] - x_ref[i];
