@@ -256,6 +256,51 @@ static void displaced(const tp_mesh *m, int fv, const double *x, double amp, dou
         }
 }
 
+/* The stopping test's force (tp_stop_force): the free RMS of g, or with
+ * opts.unroll that of g modulo the roll, g - (g.r) r with r the unit roll
+ * vector of the Hessian's gauge term at x (zero at the fixed vertex). So
+ * on an asymmetric state f0^2 - f1^2 = (g.r)^2 / nv exactly: the RMS
+ * divides by nv, and r is orthogonal to what is left. The roll torque of
+ * this displaced state is far above round-off (test_model's check of
+ * tp_model_unroll saw 3.3e-5 |g|). */
+static void test_stop_force(void **s)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 2.5, .edge = 0.3 };
+    tp_mesh *m = tp_mesh_create(&mo);
+    assert_non_null(m);
+    tp_model *M = make_model(m, 0.05, 0.05);
+    const int fv = top_vertex(m), n = 3 * m->nv;
+    tp_hess *H = tp_hess_create(m, fv, 4);
+    double *x = malloc(sizeof(double) * n), *g = malloc(sizeof(double) * n), *buf = malloc(sizeof(double) * n);
+    displaced(m, fv, m->x0, 0.03, x);
+    tp_model_gradient(M, x, g, NULL);
+    assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
+    const double *r = NULL;
+    for (int q = 0; q < tp_hess_rank(H) && !r; q++) {
+        int gauge;
+        const double *u = tp_hess_lowrank(H, q, NULL, &gauge);
+        if (gauge) r = u;
+    }
+    assert_non_null(r);
+    double gr = 0;
+    for (int k = 0; k < n; k++)
+        if (k / 3 != fv) gr += g[k] * r[k];
+    tp_solve_opts o = { .ftol = 1e-9, .xtol = 1e-9, .maxiter = 50 };
+    double f0, f1;
+    assert_int_equal(tp_stop_force(M, &o, fv, x, g, buf, &f0), TP_OK);
+    assert_true(f0 == tp_rms_free(g, m->nv, fv, NULL));
+    o.unroll = 1;
+    assert_int_equal(tp_stop_force(M, &o, fv, x, g, buf, &f1), TP_OK);
+    fprintf(stderr, "stop force: whole %.6e, modulo the roll %.6e, roll torque %.3e\n", f0, f1, gr);
+    assert_true(fabs(gr) > 1e-6 * f0 * sqrt((double)m->nv));
+    assert_true(f1 < f0);
+    assert_close(f0 * f0 - f1 * f1, gr * gr / m->nv, 1e-10 * f0 * f0);
+    free(x); free(g); free(buf);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
 /* x is a minimum: Newton from it converges within 3 iterations (x is
  * inside a minimum's quadratic basin) and ARPACK's lowest eigenvalue there
  * is positive; returns that eigenvalue. x is left where Newton ends. */
@@ -564,6 +609,7 @@ int main(void)
         cmocka_unit_test(test_newton_cg_same),
         cmocka_unit_test(test_pressurized_strains),
         cmocka_unit_test(test_rms_free),
+        cmocka_unit_test(test_stop_force),
         cmocka_unit_test(test_newton_lift_probe),
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_lbfgs),
