@@ -36,16 +36,24 @@ static int top_vertex(const tp_mesh *m)
     return 0;
 }
 
+/* A short thick pressurized tube (L = 2.5 R0, edges 0.3 R0, alpha = p =
+ * 0.05) at theta = 0, on its straight reference state. */
+static tp_model *small_scene(tp_mesh **m)
+{
+    tp_mesh_opts mo = { .R0 = 1, .L0 = 2.5, .edge = 0.3 };
+    *m = tp_mesh_create(&mo);
+    assert_non_null(*m);
+    return make_model(*m, 0.05, 0.05);
+}
+
 /* Both solvers stop at RMS force below ftol. Two such states differ by at
  * most about f / lambda_min per vertex (the force over the softest
  * stiffness): the test asserts the RMS distance below 10 ftol / lambda_min,
  * with lambda_min the smallest eigenvalue from ARPACK. */
 static void test_newton_cg_same(void **s)
 {
-    tp_mesh_opts mo = { .R0 = 1, .L0 = 2.5, .edge = 0.3 };
-    tp_mesh *m = tp_mesh_create(&mo);
-    assert_non_null(m);
-    tp_model *M = make_model(m, 0.05, 0.05);
+    tp_mesh *m;
+    tp_model *M = small_scene(&m);
     const int fv = top_vertex(m), n = 3 * m->nv;
     tp_hess *H = tp_hess_create(m, fv, 4);
     double *xn = malloc(sizeof(double) * n), *xc = malloc(sizeof(double) * n);
@@ -265,10 +273,8 @@ static void displaced(const tp_mesh *m, int fv, const double *x, double amp, dou
  * tp_model_unroll saw 3.3e-5 |g|). */
 static void test_stop_force(void **s)
 {
-    tp_mesh_opts mo = { .R0 = 1, .L0 = 2.5, .edge = 0.3 };
-    tp_mesh *m = tp_mesh_create(&mo);
-    assert_non_null(m);
-    tp_model *M = make_model(m, 0.05, 0.05);
+    tp_mesh *m;
+    tp_model *M = small_scene(&m);
     const int fv = top_vertex(m), n = 3 * m->nv;
     tp_hess *H = tp_hess_create(m, fv, 4);
     double *x = malloc(sizeof(double) * n), *g = malloc(sizeof(double) * n), *buf = malloc(sizeof(double) * n);
