@@ -28,10 +28,10 @@
  * [ds_min, ds_max] (a hard step's successor shrinks to ds_min at the
  * least), and a rejection that halves the step below ds_min stops the
  * branch with TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the
- * steps that follow are capped at 0.8 times the one that failed, the cap rising by
- * 1.1 per easy step taken at it (arclength.c grow_capped; without it the
- * growth by 1.5 retried the failed size two points later, every time).
- * The corrector is a chord method: it reuses the last
+ * steps that follow are capped at 0.8 times the one that failed, the cap
+ * rising by 1.1 per easy step taken at it (arclength.c grow_capped;
+ * without it the growth by 1.5 retried the failed size two points later,
+ * every time). The corrector is a chord method: it reuses the last
  * factorization while the residual falls fourfold per iteration, and
  * below ftol while its last step is within 100 xtol (a residual at its
  * round-off floor falls slowly with any factorization).
