@@ -516,9 +516,12 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
         snprintf(f, sizeof f, "modes/event_%02d.vtu", id);
         cJSON_AddStringToObject(e, "file", f);
     }
-    tp_log(1, "tubepath: event %d: %s at theta %.6f deg, K_hat %.5f (medial %.5f), M_hat %.5f, %d -> %d negative eigenvalues\n",
-           id, kind == TP_EVENT_FOLD ? "fold" : "bifurcation", ev.lam / DEG, o.K_lids, o.K_med, o.M,
-           ev.neg_before, ev.neg_after);
+    /* Both medial curvatures: on a wrinkled branch the paper's (a mean of
+     * the local curvature's norm) rectifies the wrinkles' ripple, and only
+     * the turning-rate fit follows the bend (docs/DECISIONS.md). */
+    tp_log(1, "tubepath: event %d: %s at theta %.6f deg, K_hat %.5f (medial %.5f, fit %.5f), M_hat %.5f, "
+           "%d -> %d negative eigenvalues\n", id, kind == TP_EVENT_FOLD ? "fold" : "bifurcation", ev.lam / DEG,
+           o.K_lids, o.K_med, o.K_fit, o.M, ev.neg_before, ev.neg_after);
     const int instability = ev.neg_after > ev.neg_before || kind == TP_EVENT_FOLD;
     /* The first instability's located state is theta_w's reference (kappa_w);
      * the mark lets a resume find it again (modes/event_NN.vtu). */
