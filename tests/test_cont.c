@@ -1006,12 +1006,12 @@ static void test_soft_mode_converged_iterate(void **s)
  * within 0.06 in l. H_xx = exp(x) = l changes enough over a step that the
  * chord corrector refactors, and that factorization's inertia (exact, at
  * an iterate of nearly the point's l) already shows the crossings. The
- * same branch is traced twice: with that inertia the steps that cross
- * several eigenvalues are cut before the point's eigen-solve, once the
- * point's own factorization confirms them; without it (the corrector's
- * factorizations report none) after it. The points, the rejections and
- * the event must be the same, with one eigen-solve fewer per early
- * rejection (arclength.c cut_on_inertia). */
+ * same branch is traced twice: with that inertia a corrector that sees
+ * several crossings stops there and the step is cut, without the point's
+ * inertia or eigen-solve; without it (the corrector's factorizations
+ * report none) the step is cut after the point's eigen-solve. The points,
+ * the rejections and the event must be the same, with one eigen-solve
+ * fewer per early rejection (arclength.c, TPC_STOP_ON_CROSSINGS). */
 static const double X_C[4] = { 2.0, 2.02, 2.04, 2.06 };
 static double x_E(const double *x, double l, void *p)
 {
@@ -1062,7 +1062,7 @@ static void trace_crossings(int no_solve_inertia, crossing_run *r)
     const double x0[5] = { log(1.2), 0, 0, 0, 0 };
     tp_cont *c = tp_cont_create(&ops, &o, x0, 1.2);
     assert_non_null(c);
-    const long rj0 = tp_counter_get("cont.rejected_crossings"), e0 = tp_counter_get("cont.rejected_before_eigs");
+    const long rj0 = tp_counter_get("cont.rejected_crossings"), e0 = tp_counter_get("cont.rejected_in_corrector");
     memset(r, 0, sizeof *r);
     tp_cont_point pt;
     tp_reason why;
@@ -1082,7 +1082,7 @@ static void trace_crossings(int no_solve_inertia, crossing_run *r)
     }
     r->neigs = d.neigs;
     r->rejected = (int)(tp_counter_get("cont.rejected_crossings") - rj0);
-    r->early = (int)(tp_counter_get("cont.rejected_before_eigs") - e0);
+    r->early = (int)(tp_counter_get("cont.rejected_in_corrector") - e0);
     tp_cont_free(&c);
 }
 static void test_crossings_seen_by_the_corrector(void **s)

@@ -158,6 +158,7 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
     *ok = 0;
     c->rbest = INFINITY;
     c->corr_neg = -1;
+    c->corr_crossed = 0;
     *lam = lp;
     for (int it = 0; it <= c->o.corr_maxit; it++) {
         if (c->o.stop && *c->o.stop) {
@@ -226,6 +227,10 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
             c->corr_neg = fi.neg;
             stale = 0;
             if (undone == 1) undone = 2;
+            if ((flags & TPC_STOP_ON_CROSSINGS) && fi.neg >= 0 && abs(fi.neg - c->cur.neg) > 1) {
+                c->corr_crossed = 1;
+                return TP_OK;
+            }
         } else if (it > 0) {
             stale = 1;
         }
@@ -421,42 +426,6 @@ static void grow_capped(tp_cont *c, int iters)
     c->ds = fmax(c->o.ds_min, fmin(c->o.ds_max, c->ds));
 }
 
-/* The rule on several crossings (tp_cont_step), applied before the point's
- * eigen-solve where the corrector's last fresh factorization, at an iterate
- * near the point, already shows them. The point's inertia is then taken
- * first, by the factorization tpc_describe_at makes last (ops.factor at the
- * point, inertia wanted); where it confirms the crossings the step is cut
- * (*cut = 1, c->why set) without the eigen-solve and the tangent, on an
- * indefinite H a step's costliest part (at 113k vertices each rejected trial
- * onto the wrinkling onset paid an eigen-solve whose shift was lowered by
- * failed LL^Ts). The state left is the one describe leaves: the same
- * factorization, and the eigen-solve before it would have changed nothing
- * later factorizations depend on (its LL^Ts keep no lifts, factor.c; its
- * start vector is fixed, eigs.c), so the retried step and the branch are
- * the same, bit for bit. Where the point's inertia does not confirm them
- * the point is described as usual, one factorization dearer. Counted
- * "cont.rejected_before_eigs". */
-static int cut_on_inertia(tp_cont *c, double ln, int *cut)
-{
-    *cut = 0;
-    if (c->corr_neg < 0 || abs(c->corr_neg - c->cur.neg) <= 1) return TP_OK;
-    tp_factor_info fi;
-    int rc = c->ops.factor(c->ops.ctx, c->xn, ln, 1, &fi);
-    if (rc) return rc;
-    if (fi.neg < 0) {
-        tp_count("cont.rejected_inertia", 1);
-        snprintf(c->why, sizeof c->why, "inertia unknown (zero pivot) at lambda %.10g", ln);
-    } else if (abs(fi.neg - c->cur.neg) > 1) {
-        tp_count("cont.rejected_crossings", 1);
-        snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(fi.neg - c->cur.neg));
-    } else {
-        return TP_OK;
-    }
-    tp_count("cont.rejected_before_eigs", 1);
-    *cut = 1;
-    return TP_OK;
-}
-
 int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
 {
     const int n = c->n;
@@ -473,8 +442,28 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         }
         double ln, res;
         int iters, ok;
-        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, TPC_KEEP_CONVERGED, c->xn, &ln, &iters, &res, &ok);
+        const int retry_crossings = c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min;
+        const int cflags = TPC_KEEP_CONVERGED | (retry_crossings ? TPC_STOP_ON_CROSSINGS : 0);
+        rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, cflags, c->xn, &ln, &iters, &res, &ok);
         if (rc) return rc;
+        if (c->corr_crossed) {
+            /* Several crossings in the corrector's own fresh factorization,
+             * at an iterate near the point: the rule on several crossings
+             * (below) applied at its first sight of them, without the rest
+             * of the corrector on an indefinite H (at 113k vertices one
+             * LDL^T or more), the point's own factorization for its
+             * inertia, or its eigen-solve (docs/DECISIONS.md, "A corrector
+             * that sees several crossings stops"). Counted
+             * "cont.rejected_in_corrector". */
+            tp_count("cont.rejected_crossings", 1);
+            tp_count("cont.rejected_in_corrector", 1);
+            snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step (corrector iteration %d)",
+                     abs(c->corr_neg - c->cur.neg), iters);
+            tp_log(2, "  continuation: step %.3g rejected at lambda %.10g: %s\n", c->ds, c->lam, c->why);
+            c->ds *= 0.5;
+            tp_count("cont.rejected", 1);
+            continue;
+        }
         if (!ok) {
             snprintf(c->why, sizeof c->why, "corrector stopped after %d iterations at rms force %.3g (ftol %.3g)",
                      iters, res, c->o.ftol);
@@ -503,12 +492,8 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
             }
         }
         const int failed = !ok; /* the corrector, and the fallback if any, failed */
-        const int retry_crossings = c->ds > c->o.ds0 / 4 && c->ds > 2 * c->o.ds_min;
         tp_cont_point np;
         double tln = 0;
-        int cut = 0;
-        if (ok && retry_crossings && (rc = cut_on_inertia(c, ln, &cut)) != TP_OK) return rc;
-        if (cut) ok = 0;
         if (ok) {
             rc = tpc_describe_at(c, c->xn, ln, &np);
             if (rc == TP_ERR_NUMERIC) {
@@ -544,7 +529,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 tp_count("cont.rejected_crossings", 1);
                 snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(np.neg - c->cur.neg));
             }
-        } else if (!cut) {
+        } else {
             tp_count("cont.rejected_corrector", 1);
         }
         if (!ok) {

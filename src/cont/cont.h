@@ -21,10 +21,10 @@
  * corr_target - 2 corrector iterations), shrinks by 0.7 after a hard one
  * (more than corr_target + 2), and is cut in half when the tangent turns by
  * more than max_angle, when several eigenvalues cross zero in one step (down
- * to ds0/4; where the corrector's last factorization already shows them,
- * decided on the point's inertia before its eigen-solve, the same decision
- * at less cost), or when the corrector fails (no convergence in corr_maxit
- * iterations, growing residual, non-finite values); it stays within
+ * to ds0/4; where a fresh factorization of the corrector already shows
+ * them, the corrector stops there and the step is cut without the point's
+ * inertia or eigen-solve), or when the corrector fails (no convergence in
+ * corr_maxit iterations, growing residual, non-finite values); it stays within
  * [ds_min, ds_max] (a hard step's successor shrinks to ds_min at the
  * least), and a rejection that halves the step below ds_min stops the
  * branch with TP_STEP_TOO_SMALL. A failed corrector leaves a memory: the

@@ -21,6 +21,7 @@ struct tp_cont {
     double *g, *dg, *a, *b, *xp, *xk; /* work (xk: the corrector's last iterate) */
     double *xbest, lbest, rbest;   /* the corrector's lowest iterate below ftol (keep_best) */
     int corr_neg;                  /* inertia of the corrector's last fresh factorization (-1: none) */
+    int corr_crossed;              /* the corrector stopped on it (TPC_STOP_ON_CROSSINGS) */
     double *warm;                  /* last critical mode (eigen warm start) */
     char why[240];                 /* the last rejection's reason */
 };
@@ -33,8 +34,12 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
  * factorization is from elsewhere); otherwise start with the one in place
  * (chord). TPC_KEEP_CONVERGED: a corrector that fails after one of its
  * iterates met ftol returns that iterate, converged (a step's corrector;
- * not the event location's, arclength.c keep_best). */
-enum { TPC_FRESH = 1, TPC_KEEP_CONVERGED = 2 };
+ * not the event location's, arclength.c keep_best). TPC_STOP_ON_CROSSINGS:
+ * a fresh factorization whose inertia differs from the current point's by
+ * more than one stops the corrector there, not converged, with
+ * c->corr_crossed set (a step's corrector while several crossings are
+ * retried shorter, arclength.c). */
+enum { TPC_FRESH = 1, TPC_KEEP_CONVERGED = 2, TPC_STOP_ON_CROSSINGS = 4 };
 int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int flags,
                 double *x, double *lam, int *iters, double *res, int *ok);
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt);
