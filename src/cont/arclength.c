@@ -446,25 +446,22 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
         const int cflags = TPC_KEEP_CONVERGED | (retry_crossings ? TPC_STOP_ON_CROSSINGS : 0);
         rc = tpc_correct(c, c->x, c->lam, c->tx, c->tl, c->ds, cflags, c->xn, &ln, &iters, &res, &ok);
         if (rc) return rc;
-        if (c->corr_crossed) {
-            /* Several crossings in the corrector's own fresh factorization,
-             * at an iterate near the point: the rule on several crossings
-             * (below) applied at its first sight of them, without the rest
-             * of the corrector on an indefinite H (at 113k vertices one
-             * LDL^T or more), the point's own factorization for its
-             * inertia, or its eigen-solve (docs/DECISIONS.md, "A corrector
-             * that sees several crossings stops"). Counted
-             * "cont.rejected_in_corrector". */
+        /* Several crossings in the corrector's own fresh factorization, at
+         * an iterate near the point: the rule on several crossings (below)
+         * applied at its first sight of them, without the rest of the
+         * corrector on an indefinite H (at 113k vertices one LDL^T or
+         * more), the point's own factorization for its inertia, or its
+         * eigen-solve (docs/DECISIONS.md, "A corrector that sees several
+         * crossings stops"). The step is cut, not failed. Counted
+         * "cont.rejected_in_corrector". */
+        const int cut = c->corr_crossed;
+        if (cut) {
             tp_count("cont.rejected_crossings", 1);
             tp_count("cont.rejected_in_corrector", 1);
             snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step (corrector iteration %d)",
                      abs(c->corr_neg - c->cur.neg), iters);
-            tp_log(2, "  continuation: step %.3g rejected at lambda %.10g: %s\n", c->ds, c->lam, c->why);
-            c->ds *= 0.5;
-            tp_count("cont.rejected", 1);
-            continue;
         }
-        if (!ok) {
+        if (!ok && !cut) {
             snprintf(c->why, sizeof c->why, "corrector stopped after %d iterations at rms force %.3g (ftol %.3g)",
                      iters, res, c->o.ftol);
             if (c->ops.minimize && c->cur.neg == 0) {
@@ -491,7 +488,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 }
             }
         }
-        const int failed = !ok; /* the corrector, and the fallback if any, failed */
+        const int failed = !ok && !cut; /* the corrector, and the fallback if any, failed */
         tp_cont_point np;
         double tln = 0;
         if (ok) {
@@ -529,7 +526,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 tp_count("cont.rejected_crossings", 1);
                 snprintf(c->why, sizeof c->why, "%d eigenvalues crossed zero in one step", abs(np.neg - c->cur.neg));
             }
-        } else {
+        } else if (!cut) {
             tp_count("cont.rejected_corrector", 1);
         }
         if (!ok) {
