@@ -401,30 +401,24 @@ static void test_lbfgs(void **s)
     tp_mesh_free(&m);
 }
 
-/* L-BFGS with the flip (opts.flip, flip.c) from a state between two
- * minima of test_lbfgs's scene: Newton's from the straight tube, and the
- * one below it that L-BFGS reaches from 0.02 R0 off it. On the segment
- * between them the first point (t = 0.5, 0.4, 0.6, ...) where H + shift0 I
- * has from 1 to TP_LBFGS_FLIP negative eigenvalues (by the exact inertia;
- * the test fails if there is none) is a start whose every indefinite
- * refresh the flip alone must make definite: no shift ladder, no
- * "flip.short". The descent must end at a minimum (confirmed_minimum). */
-static void test_lbfgs_flip(void **s)
+/* A state between two minima of test_lbfgs's scene: Newton's from the
+ * straight tube, and the one below it that L-BFGS reaches from 0.02 R0 off
+ * it. On the segment between them, the first point (t = 0.15, 0.85, 0.1,
+ * ...) where H + shift0 I has from 1 to TP_LBFGS_FLIP negative eigenvalues
+ * (by the exact inertia; the test fails if there is none). Returns that
+ * count; x is the point. */
+static int indefinite_start(tp_model *M, tp_hess *H, const tp_mesh *m, int fv, tp_solve_opts *o, double *x)
 {
-    tp_mesh *m;
-    tp_model *M = tilted_scene(&m);
-    const int n = 3 * m->nv, fv = top_vertex(m);
-    tp_hess *H = tp_hess_create(m, fv, 4 + TP_LBFGS_FLIP);
-    double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n), *x = malloc(sizeof(double) * n);
+    const int n = 3 * m->nv;
+    double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
     memcpy(x0, m->x0, sizeof(double) * n);
-    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1,
-                        .shift0 = 1e-8 };
     tp_solve_stats st;
-    assert_int_equal(tp_newton(M, H, x0, &o, &st), TP_OK);
+    o->maxiter = 500;
+    assert_int_equal(tp_newton(M, H, x0, o, &st), TP_OK);
     assert_int_equal(st.reason, TP_CONVERGED);
     displaced(m, fv, x0, 0.02, x1);
-    o.maxiter = 2000;
-    assert_int_equal(tp_lbfgs(M, H, x1, &o, &st), TP_OK);
+    o->maxiter = 2000;
+    assert_int_equal(tp_lbfgs(M, H, x1, o, &st), TP_OK);
     assert_int_equal(st.reason, TP_CONVERGED);
     const double ts[] = { 0.15, 0.85, 0.1, 0.9, 0.05, 0.95 };
     int neg = 0;
@@ -434,18 +428,36 @@ static void test_lbfgs_flip(void **s)
         for (int i = 0; i < n; i++) x[i] = (1 - tt) * x0[i] + tt * x1[i];
         assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
         tp_factor_info fi;
-        assert_int_equal(tp_hess_factor(H, o.shift0, TP_FACTOR_LLT, &fi), TP_OK);
+        assert_int_equal(tp_hess_factor(H, o->shift0, TP_FACTOR_LLT, &fi), TP_OK);
         neg = fi.neg;
         fprintf(stderr, "t %.2f: %d negative eigenvalues\n", tt, neg);
     }
     assert_true(neg >= 1 && neg <= TP_LBFGS_FLIP);
+    free(x0); free(x1);
+    return neg;
+}
+
+/* L-BFGS with the flip (opts.flip, flip.c) from indefinite_start's state:
+ * the flip alone must make every indefinite refresh definite (no shift
+ * ladder, no "flip.short"), and the descent end at a minimum
+ * (confirmed_minimum). */
+static void test_lbfgs_flip(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
+    const int n = 3 * m->nv, fv = top_vertex(m);
+    tp_hess *H = tp_hess_create(m, fv, 4 + TP_LBFGS_FLIP);
+    double *x = malloc(sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .indefinite = TP_INDEF_SHIFT, .quiet = 1, .shift0 = 1e-8 };
+    const int neg = indefinite_start(M, H, m, fv, &o, x);
+    tp_solve_stats st;
     o.flip = 1;
     const long calls0 = tp_counter_get("flip.calls"), short0 = tp_counter_get("flip.short");
     const long modes0 = tp_counter_get("flip.modes");
     assert_int_equal(tp_lbfgs(M, H, x, &o, &st), TP_OK);
     const long calls = tp_counter_get("flip.calls") - calls0, modes = tp_counter_get("flip.modes") - modes0;
-    fprintf(stderr, "from t = %.2f (%d negative), flipped: lbfgs %d iterations, %d factorizations, %d shifted, "
-                    "%ld flips of %ld modes, E %.15g\n", tt, neg, st.iter, st.nfactor, st.nshift, calls, modes,
+    fprintf(stderr, "from %d negative, flipped: lbfgs %d iterations, %d factorizations, %d shifted, "
+                    "%ld flips of %ld modes, E %.15g\n", neg, st.iter, st.nfactor, st.nshift, calls, modes,
             st.energy);
     assert_int_equal(st.reason, TP_CONVERGED);
     assert_true(calls >= 1);
@@ -453,7 +465,41 @@ static void test_lbfgs_flip(void **s)
     assert_int_equal(tp_counter_get("flip.short"), short0);
     assert_int_equal(st.nshift, 0);
     (void)confirmed_minimum(M, H, x);
-    free(x0); free(x1); free(x);
+    free(x);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
+/* L-BFGS with the shift (the default) from indefinite_start's state: the
+ * first refreshes are shifted, and a shifted P's shift is kept (lbfgs.c,
+ * refactor): a kept refresh is one LL^T, at the last shift. The descent
+ * must still end at a minimum (confirmed_minimum), the shift must have
+ * been kept at least once (else this scene does not test the rule), and
+ * the factorizations must be what the rule allows: one per kept refresh,
+ * and for every other refresh the floor's LL^T and the ladder's rungs (at
+ * most 10 here, as in test_lbfgs), so at most R + 10 (R - K) for R
+ * refreshes of which K kept. */
+static void test_lbfgs_kept_shift(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
+    const int n = 3 * m->nv, fv = top_vertex(m);
+    tp_hess *H = tp_hess_create(m, fv, 4);
+    double *x = malloc(sizeof(double) * n);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .indefinite = TP_INDEF_SHIFT, .quiet = 1, .shift0 = 1e-8 };
+    const int neg = indefinite_start(M, H, m, fv, &o, x);
+    tp_solve_stats st;
+    const long kept0 = tp_counter_get("lbfgs.shift_kept"), ref0 = tp_counter_get("lbfgs.factor");
+    assert_int_equal(tp_lbfgs(M, H, x, &o, &st), TP_OK);
+    const long kept = tp_counter_get("lbfgs.shift_kept") - kept0, R = tp_counter_get("lbfgs.factor") - ref0;
+    fprintf(stderr, "from %d negative, shifted: lbfgs %d iterations, %d factorizations, %ld refreshes, %d shifted, "
+                    "%ld kept, E %.15g\n", neg, st.iter, st.nfactor, R, st.nshift, kept, st.energy);
+    assert_int_equal(st.reason, TP_CONVERGED);
+    assert_true(kept >= 1);
+    assert_true(st.nfactor <= R + 10 * (R - kept));
+    (void)confirmed_minimum(M, H, x);
+    free(x);
     tp_hess_free(&H);
     tp_model_free(&M);
     tp_mesh_free(&m);
@@ -620,6 +666,7 @@ int main(void)
         cmocka_unit_test(test_newton_expand),
         cmocka_unit_test(test_lbfgs),
         cmocka_unit_test(test_lbfgs_flip),
+        cmocka_unit_test(test_lbfgs_kept_shift),
         cmocka_unit_test(test_escape_step),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_predictor),

@@ -117,9 +117,19 @@ typedef struct flip_work {
  * flip needs the count, so it factors with TP_FACTOR_LLT (exact inertia,
  * MUMPS where the lifts do not make the sparse part definite): a probe
  * that fails does not say whether H is indefinite, and an eigen-solve on a
- * definite H would be wasted. */
+ * definite H would be wasted.
+ *
+ * Without the flip, a shifted P's shift is kept: the next refreshes factor
+ * at the last mu first, one LL^T, where asking down (the shift floor, then
+ * the ladder from mu / 10) costs three on a snap's indefinite stretch. Any
+ * definite P is a valid L-BFGS start; only Newton needs the least shift.
+ * The search down runs again after `keep->gap` kept refreshes: 1 after a
+ * search that lowered the shift (or found the first), doubled up to
+ * TP_LBFGS_KEEP_MAX after one that could not, so a shift that could fall is
+ * asked down every other refresh. A kept mu that no longer suffices climbs
+ * the ladder from 10 mu, and the next refresh searches down. */
 static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, tp_lift_probe *pb,
-                    flip_work *fw, double *mu, tp_solve_stats *st)
+                    tp_lift_probe *keep, flip_work *fw, double *mu, tp_solve_stats *st)
 {
     const tp_mesh *m = tp_model_mesh(M);
     double ta = tp_wtime();
@@ -128,6 +138,20 @@ static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opt
     tp_time_add("lbfgs.assemble", tp_wtime() - ta);
     tp_count("lbfgs.factor", 1);
     tp_factor_info fi;
+    if (!o->flip && *mu > 0 && keep->wait > 0) {
+        /* The kept shift: one factorization where it still suffices. */
+        keep->wait--;
+        if ((rc = tp_hess_factor(H, *mu, TP_FACTOR_LLT_KEPT, &fi)) != TP_OK) return rc;
+        st->nfactor++;
+        if (fi.posdef) {
+            st->nshift++;
+            tp_count("lbfgs.shift_kept", 1);
+            return TP_OK;
+        }
+        keep->gap = keep->wait = 0;
+        return tp_shift_until_definite(H, m, o->shift0, 100 * *mu, mu, st);
+    }
+    const double mu_was = *mu;
     if (!o->flip) {
         if ((rc = tp_factor_probed(H, o->shift0, pb, &fi, st)) != TP_OK) return rc;
     } else {
@@ -148,7 +172,14 @@ static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opt
                got > 0 ? fw->ev[0] : NAN, fi.posdef ? "definite" : "not definite");
         if (fi.posdef) { *mu = 0; return TP_OK; }
     }
-    return tp_shift_until_definite(H, m, o->shift0, *mu, mu, st);
+    if ((rc = tp_shift_until_definite(H, m, o->shift0, *mu, mu, st)) != TP_OK) return rc;
+    if (!o->flip) {
+        const int stuck = mu_was > 0 && *mu >= mu_was; /* the search down found no lower shift */
+        keep->gap = stuck && keep->gap ? 2 * keep->gap : 1;
+        if (keep->gap > TP_LBFGS_KEEP_MAX) keep->gap = TP_LBFGS_KEEP_MAX;
+        keep->wait = keep->gap;
+    }
+    return TP_OK;
 }
 
 int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st)
@@ -167,7 +198,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
     if (!p.s || !p.y || !g || !d || !xt || !gt || !xe || !ge || (o->flip && !fw.V)) { rc = TP_ERR_NOMEM; goto done; }
     memset(st, 0, sizeof *st);
     double t0 = tp_wtime(), mu = 0;
-    tp_lift_probe pb = { 0, 1 };
+    tp_lift_probe pb = { 0, 1 }, keep = { 0, 0 };
     double E = tp_model_gradient(M, x, g, NULL);
     st->ngrad++;
     for (int c = 0; c < 3; c++) g[3 * fv + c] = 0;
@@ -184,7 +215,7 @@ int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solv
         if (o->stop && *o->stop) { st->reason = TP_INTERRUPTED; break; }
         if (!isfinite(E) || !isfinite(frms)) { st->reason = TP_DIVERGED; break; }
         if (since < 0 || since >= TP_LBFGS_REFRESH) {
-            if ((rc = refactor(M, H, x, o, &pb, &fw, &mu, st)) != TP_OK) break;
+            if ((rc = refactor(M, H, x, o, &pb, &keep, &fw, &mu, st)) != TP_OK) break;
             since = 0;
         }
         double ts = tp_wtime();

@@ -130,13 +130,16 @@ int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double 
  * stopping criteria as tp_newton (indefinite and expand are ignored: P is
  * always made definite, and the line search expands where the curvature
  * condition fails); nshift counts the refactorizations that needed a shift.
- * No stability verdict: finish with tp_newton where one is needed. With
+ * A shift is kept for the next refreshes, one LL^T each while it suffices,
+ * and asked down again after 1, 2, 4 ... TP_LBFGS_KEEP_MAX of them
+ * (lbfgs.c, refactor): any definite P serves. No stability verdict: finish with tp_newton where one is needed. With
  * opts.flip, P flips H's negative curvatures where H + shift0 I is not
  * definite (tp_hess_flip, linalg.h): H must have room for TP_LBFGS_FLIP
  * more low-rank terms, and is left holding them (reassemble before using
  * it for H). */
 #define TP_LBFGS_PAIRS 8
 #define TP_LBFGS_REFRESH 20
+#define TP_LBFGS_KEEP_MAX 8 /* refreshes a shift that could not fall is kept, at most */
 #define TP_LBFGS_FLIP 6 /* eigenpairs an opts.flip refresh computes (H's low-rank terms it may add) */
 int tp_lbfgs(tp_model *M, tp_hess *H, double *x, const tp_solve_opts *o, tp_solve_stats *st);
 
