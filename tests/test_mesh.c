@@ -516,6 +516,53 @@ static void test_bad_options(void **state)
  * the reference state is at zero defect about the middle hoop; a field
  * u_y odd in z - L0/2 has parity -1, one even in it +1; a mesh whose one
  * vertex moved has no map. */
+/* The symmetric and antisymmetric parts (tp_mirror_symmetrize,
+ * tp_mirror_antisymmetrize), with u the even field of test_z_mirror_map and
+ * w an odd one (a bend in y, odd in z): for the mode u + 0.3 w the
+ * antisymmetric part is 0.3 w to round-off, parity -1, and a second pass
+ * changes nothing; the even u alone goes to 0. For the state x0 + 0.01
+ * (u + w) the symmetric part is x0 + 0.01 u: defect 0, fv (on the plane)
+ * unchanged, and x moved by half its defect (RMS, in edges: x - Mx =
+ * 0.02 w). */
+static void check_mirror_parts(const tp_mesh *m, const int *mir, int fv, const double *u)
+{
+    const int n = 3 * m->nv;
+    double *w = malloc(sizeof(double) * n), *a = malloc(sizeof(double) * n), *x = malloc(sizeof(double) * n);
+    for (int v = 0; v < m->nv; v++) {
+        const double d = m->x0[3 * v + 2] - 0.5 * m->L0;
+        w[3 * v] = 0;
+        w[3 * v + 1] = d * d * d; /* odd in z, in y */
+        w[3 * v + 2] = m->x0[3 * v + 1] * d * d; /* even in z, along z: odd under M (u_z -> -u_z) */
+    }
+    assert_close(tp_mirror_parity(m, mir, w), -1, 1e-12);
+    for (int i = 0; i < n; i++) a[i] = u[i] + 0.3 * w[i];
+    tp_mirror_antisymmetrize(m, mir, a);
+    double e = 0, wn = 0;
+    for (int i = 0; i < n; i++) { e = fmax(e, fabs(a[i] - 0.3 * w[i])); wn = fmax(wn, fabs(w[i])); }
+    assert_true(e < 1e-13 * wn);
+    assert_close(tp_mirror_parity(m, mir, a), -1, 1e-12);
+    memcpy(x, a, sizeof(double) * n);
+    tp_mirror_antisymmetrize(m, mir, x);
+    for (int i = 0; i < n; i++) assert_true(x[i] == a[i]);
+    memcpy(a, u, sizeof(double) * n);
+    tp_mirror_antisymmetrize(m, mir, a);
+    for (int i = 0; i < n; i++) assert_true(fabs(a[i]) < 1e-13 * wn);
+    /* the state (u and w vanish on the middle plane, so fv does not move) */
+    for (int c = 0; c < 3; c++) assert_true(u[3 * fv + c] == 0 && w[3 * fv + c] == 0);
+    for (int i = 0; i < n; i++) x[i] = m->x0[i] + 0.01 * (u[i] + w[i]);
+    const double def = tp_mirror_defect(m, mir, x, fv);
+    assert_true(def > 1e-4);
+    memcpy(a, x, sizeof(double) * n);
+    tp_mirror_symmetrize(m, mir, a, fv);
+    assert_true(tp_mirror_defect(m, mir, a, fv) < 1e-12);
+    for (int c = 0; c < 3; c++) assert_true(a[3 * fv + c] == x[3 * fv + c]);
+    for (int i = 0; i < n; i++) assert_true(fabs(a[i] - (m->x0[i] + 0.01 * u[i])) < 1e-12);
+    double ss = 0;
+    for (int i = 0; i < n; i++) ss += (a[i] - x[i]) * (a[i] - x[i]);
+    assert_close(sqrt(ss / m->nv) / m->edge_mean, 0.5 * def, 1e-10 * def);
+    free(w); free(a); free(x);
+}
+
 static void test_z_mirror_map(void **state)
 {
     for (int al = 0; al < 2; al++)
@@ -553,6 +600,7 @@ static void test_z_mirror_map(void **state)
                 u[3 * v + 2] = d; /* an axial stretch: even */
             }
             assert_close(tp_mirror_parity(m, mir, u), 1, 1e-12);
+            check_mirror_parts(m, mir, fv, u);
             free(u);
             free(mir);
             m->x0[3 * (m->nv / 3)] += 1e-6 * e; /* one vertex off its mirror image */

@@ -157,6 +157,16 @@ static tp_model *tilted_scene(tp_mesh **m)
     return M;
 }
 
+/* Newton's minimum of test_lbfgs's scene from the straight tube, into x. */
+static void newton_minimum(tp_model *M, tp_hess *H, const tp_mesh *m, double *x)
+{
+    memcpy(x, m->x0, sizeof(double) * 3 * m->nv);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 500, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    tp_solve_stats st;
+    assert_int_equal(tp_newton(M, H, x, &o, &st), TP_OK);
+    assert_int_equal(st.reason, TP_CONVERGED);
+}
+
 static void test_newton_lift_probe(void **s)
 {
     tp_mesh *m;
@@ -411,11 +421,8 @@ static int indefinite_start(tp_model *M, tp_hess *H, const tp_mesh *m, int fv, t
 {
     const int n = 3 * m->nv;
     double *x0 = malloc(sizeof(double) * n), *x1 = malloc(sizeof(double) * n);
-    memcpy(x0, m->x0, sizeof(double) * n);
+    newton_minimum(M, H, m, x0);
     tp_solve_stats st;
-    o->maxiter = 500;
-    assert_int_equal(tp_newton(M, H, x0, o, &st), TP_OK);
-    assert_int_equal(st.reason, TP_CONVERGED);
     displaced(m, fv, x0, 0.02, x1);
     o->maxiter = 2000;
     assert_int_equal(tp_lbfgs(M, H, x1, o, &st), TP_OK);
@@ -500,6 +507,107 @@ static void test_lbfgs_kept_shift(void **s)
     assert_true(st.nfactor <= R + 10 * (R - kept));
     (void)confirmed_minimum(M, H, x);
     free(x);
+    tp_hess_free(&H);
+    tp_model_free(&M);
+    tp_mesh_free(&m);
+}
+
+/* (M x)_v = (x, y, 2 zc - z) of vertex mir[v], zc the fixed vertex's z
+ * (mirror.c). */
+static void mirror_state(const tp_mesh *m, const int *mir, int fv, const double *x, double *y)
+{
+    const double zc = x[3 * fv + 2];
+    for (int v = 0; v < m->nv; v++) {
+        const double *a = x + 3 * mir[v];
+        y[3 * v] = a[0];
+        y[3 * v + 1] = a[1];
+        y[3 * v + 2] = 2 * zc - a[2];
+    }
+}
+
+static double max_diff(const double *a, const double *b, int n)
+{
+    double d = 0;
+    for (int i = 0; i < n; i++) d = fmax(d, fabs(a[i] - b[i]));
+    return d;
+}
+
+/* The premise of the switch's one sign (bend.c, mirror.c) on test_lbfgs's
+ * scene (lids and hands turned alike, the fixed vertex on the middle
+ * plane):
+ *  - the energy is mirror invariant: E(M x) = E(x) and g(M x) = M g(x) at
+ *    an asymmetric x, to round-off (1e-12 of E, 1e-10 of |g|);
+ *  - from the symmetric part xs of an asymmetric state and the
+ *    antisymmetric part phi of a mixed mode, the two signs xs +- a phi are
+ *    exact images (to 1e-14 R0, round-off), and L-BFGS relaxes them to
+ *    images of each other: energies to 1e-12 relative, positions to 1e-6
+ *    R0 (force below 1e-10 against a lowest eigenvalue of about 2.5e-4,
+ *    test_lbfgs). The start is Newton's (symmetric) minimum moved by 0.01
+ *    R0 of asymmetry, the perturbation 0.02 R0 RMS, from which L-BFGS
+ *    leaves that shallow minimum for the lower one (test_lbfgs). That one
+ *    is symmetric too: both signs end on it (1.8e-7 R0 apart, after 176
+ *    and 108 iterations, 136 and 131 before the kept shift: the paths are
+ *    images only to round-off), so here
+ *    the last check asks that the two signs reach the same minimum, not
+ *    two distinct images. */
+static void test_mirror_relaxations(void **s)
+{
+    tp_mesh *m;
+    tp_model *M = tilted_scene(&m);
+    const int n = 3 * m->nv, fv = top_vertex(m);
+    int *mir = tp_mesh_mirror_map(m);
+    assert_non_null(mir);
+    assert_int_equal(mir[fv], fv);
+    tp_hess *H = tp_hess_create(m, fv, 4);
+    double *x = malloc(sizeof(double) * n), *y = malloc(sizeof(double) * n), *g = malloc(sizeof(double) * n);
+    double *gy = malloc(sizeof(double) * n), *phi = malloc(sizeof(double) * n);
+    double *xp = malloc(sizeof(double) * n), *xm = malloc(sizeof(double) * n);
+    newton_minimum(M, H, m, x);
+    tp_solve_opts o = { .ftol = 1e-10, .xtol = 1e-10, .maxiter = 2000, .indefinite = TP_INDEF_SHIFT, .quiet = 1 };
+    fprintf(stderr, "mirror: Newton's minimum %.3g edges from symmetric\n", tp_mirror_defect(m, mir, x, fv));
+    /* an asymmetric state: odd and even fields in z, zero on the middle plane */
+    for (int v = 0; v < m->nv; v++) {
+        const double d = (m->x0[3 * v + 2] - 0.5 * m->L0) / m->L0, c = m->x0[3 * v], b = m->x0[3 * v + 1];
+        phi[3 * v] = d * c * b + 0.1 * d * d;
+        phi[3 * v + 1] = d * d * d + 0.3 * d * c;
+        phi[3 * v + 2] = b * d * d + 0.2 * c * d;
+    }
+    const double pr = tp_rms_per_vertex(phi, m->nv);
+    for (int i = 0; i < n; i++) x[i] += 0.01 * phi[i] / pr;
+    const double E = tp_model_gradient(M, x, g, NULL);
+    mirror_state(m, mir, fv, x, y);
+    const double Ey = tp_model_gradient(M, y, gy, NULL);
+    double gd = 0, gn = 0;
+    for (int v = 0; v < m->nv; v++)
+        for (int c = 0; c < 3; c++) {
+            const double mg = (c == 2 ? -1 : 1) * g[3 * mir[v] + c];
+            gd = fmax(gd, fabs(gy[3 * v + c] - mg));
+            gn = fmax(gn, fabs(g[3 * v + c]));
+        }
+    fprintf(stderr, "mirror: defect %.3g edges, E %.15g against %.15g, |g(Mx) - M g(x)| %.3g of %.3g\n",
+            tp_mirror_defect(m, mir, x, fv), E, Ey, gd, gn);
+    assert_true(tp_mirror_defect(m, mir, x, fv) > 1e-3);
+    assert_close(Ey, E, 1e-12 * fabs(E));
+    assert_true(gd < 1e-10 * gn);
+    /* the two signs from the symmetric parts */
+    tp_mirror_symmetrize(m, mir, x, fv);
+    tp_mirror_antisymmetrize(m, mir, phi);
+    const double ar = 0.02 / tp_rms_per_vertex(phi, m->nv);
+    for (int i = 0; i < n; i++) { xp[i] = x[i] + ar * phi[i]; xm[i] = x[i] - ar * phi[i]; }
+    mirror_state(m, mir, fv, xp, y);
+    assert_true(max_diff(y, xm, n) < 1e-14); /* a few ulps of z <= L0 = 3 */
+    tp_solve_stats sp, sm;
+    assert_int_equal(tp_lbfgs(M, H, xp, &o, &sp), TP_OK);
+    assert_int_equal(tp_lbfgs(M, H, xm, &o, &sm), TP_OK);
+    mirror_state(m, mir, fv, xp, y);
+    const double dimg = max_diff(y, xm, n);
+    fprintf(stderr, "mirror: + %d iterations, E %.15g; - %d iterations, E %.15g; |M x+ - x-| %.3g, |x+ - x-| %.3g\n",
+            sp.iter, sp.energy, sm.iter, sm.energy, dimg, max_diff(xp, xm, n));
+    assert_int_equal(sp.reason, TP_CONVERGED);
+    assert_int_equal(sm.reason, TP_CONVERGED);
+    assert_close(sm.energy, sp.energy, 1e-12 * fabs(sp.energy));
+    assert_true(dimg < 1e-6);
+    free(x); free(y); free(g); free(gy); free(phi); free(xp); free(xm); free(mir);
     tp_hess_free(&H);
     tp_model_free(&M);
     tp_mesh_free(&m);
@@ -667,6 +775,7 @@ int main(void)
         cmocka_unit_test(test_lbfgs),
         cmocka_unit_test(test_lbfgs_flip),
         cmocka_unit_test(test_lbfgs_kept_shift),
+        cmocka_unit_test(test_mirror_relaxations),
         cmocka_unit_test(test_escape_step),
         cmocka_unit_test(test_energy_from_files),
         cmocka_unit_test(test_ramp_predictor),

@@ -75,10 +75,14 @@ int tp_mesh_build_topology(tp_mesh *m);
  * NULL with an error where the mesh lacks the symmetry); the RMS distance of
  * x (3 nv) from its mirror image about the plane through the fixed vertex
  * fv, in mean edges; the parity u.Mu / u.u of a displacement u (3 nv): +1
- * symmetric, -1 antisymmetric. */
+ * symmetric, -1 antisymmetric. In place: x replaced by its symmetric part
+ * (x + M x) / 2 about that plane (the fixed vertex, on it, stays), u by its
+ * antisymmetric part (u - M u) / 2. */
 int *tp_mesh_mirror_map(const tp_mesh *m);
 double tp_mirror_defect(const tp_mesh *m, const int *mir, const double *x, int fv);
 double tp_mirror_parity(const tp_mesh *m, const int *mir, const double *u);
+void tp_mirror_symmetrize(const tp_mesh *m, const int *mir, double *x, int fv);
+void tp_mirror_antisymmetrize(const tp_mesh *m, const int *mir, double *u);
 
 /* Enclosed volume of positions x (3 nv) over the mesh's triangles. */
 double tp_mesh_volume(const tp_mesh *m, const double *x);

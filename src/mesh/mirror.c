@@ -10,7 +10,9 @@
  * Use: at a bifurcation of a mirror-symmetric state whose critical mode is
  * antisymmetric (M phi = -phi), the two perturbed states x* +- a phi are
  * mirror images, and so is everything relaxed from them: one sign is enough
- * (bend.c).
+ * (bend.c). A state near symmetric is made exactly so by its symmetric part
+ * (x + M x) / 2, a mode by its antisymmetric part (u - M u) / 2
+ * (tp_mirror_symmetrize, tp_mirror_antisymmetrize; in place, pair by pair).
  *
  * Failure modes: a mesh without the symmetry (a vertex whose mirror point is
  * no vertex within 1e-9 of the mean edge) gives NULL and TP_ERR_INTERNAL;
@@ -82,4 +84,34 @@ double tp_mirror_parity(const tp_mesh *m, const int *mir, const double *u)
         uu += a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
     }
     return uu > 0 ? um / uu : 0;
+}
+
+/* The pair (v, w = m(v)) once: v <= w. A vertex on the plane (v = w) is
+ * its own image. */
+void tp_mirror_symmetrize(const tp_mesh *m, const int *mir, double *x, int fv)
+{
+    const double zc = x[3 * fv + 2];
+    for (int v = 0; v < m->nv; v++) {
+        const int w = mir[v];
+        if (w < v) continue;
+        double *a = x + 3 * v, *b = x + 3 * w;
+        const double sx = 0.5 * (a[0] + b[0]), sy = 0.5 * (a[1] + b[1]), dz = 0.5 * (a[2] - b[2]);
+        a[0] = b[0] = sx;
+        a[1] = b[1] = sy;
+        a[2] = zc + dz;
+        b[2] = zc - dz;
+    }
+}
+
+void tp_mirror_antisymmetrize(const tp_mesh *m, const int *mir, double *u)
+{
+    for (int v = 0; v < m->nv; v++) {
+        const int w = mir[v];
+        if (w < v) continue;
+        double *a = u + 3 * v, *b = u + 3 * w;
+        const double dx = 0.5 * (a[0] - b[0]), dy = 0.5 * (a[1] - b[1]), sz = 0.5 * (a[2] + b[2]);
+        a[0] = dx; b[0] = -dx;
+        a[1] = dy; b[1] = -dy;
+        a[2] = b[2] = sz;
+    }
 }

@@ -86,9 +86,12 @@ typedef struct obs {
 } obs;
 
 /* The switch relaxes one sign where the mode's parity is below -this and
- * the state's mirror defect below TP_MIRROR_DEFECT times the perturbation. */
+ * the state's mirror defect below TP_MIRROR_DEFECT times the perturbation,
+ * from the state's symmetric part and the mode's antisymmetric part; a
+ * follow (which starts from the state itself) asks TP_MIRROR_DEFECT_FOLLOW. */
 #define TP_MIRROR_PARITY 0.99
-#define TP_MIRROR_DEFECT 0.02
+#define TP_MIRROR_DEFECT 0.2
+#define TP_MIRROR_DEFECT_FOLLOW 0.02
 
 typedef struct bend {
     tp_run *r;
@@ -627,28 +630,43 @@ static int event_body(bend *b, tp_cont *c, int kind, int branch, int *nfirst, do
             if (noref) memcpy(xref, ev.x, sizeof(double) * n);
         }
         tp_time_add("events.switch_reference", tp_wtime() - t0);
+        /* at a bifurcation only: at a fold the mode is the known branch's own
+         * direction, and there is no other branch to follow */
+        ev.follow_steps = kind == TP_EVENT_BIFURCATION ? r->cs.switch_follow : 0;
         /* A mirror-symmetric state and an antisymmetric mode: the two signs'
          * states are mirror images (mirror.c), of the same energy; one is
-         * relaxed. "Symmetric" allows the state an asymmetry below
-         * TP_MIRROR_DEFECT of the perturbation (the soft phase mode of a
-         * wrinkled branch leaves its states 4e-5 - 1.2e-3 edges off, and
-         * at 1.2e-3, 1.2% of the perturbation, 113k's two candidates still
-         * relaxed to energies 1.5e-13 apart, docs/DECISIONS.md). */
-        if (b->mirror) {
-            const double def = tp_mirror_defect(r->mesh, b->mirror, ev.x, tp_run_fixed_vertex(r));
+         * relaxed. The soft phase mode of a wrinkled branch leaves its
+         * states off symmetric (4e-5 - 2.8e-3 edges measured), so the
+         * relaxations start from the state's symmetric part and the mode's
+         * antisymmetric part, whose two signs are exact images. That moves
+         * the start by half the defect, which TP_MIRROR_DEFECT keeps within
+         * a tenth of the perturbation itself (docs/DECISIONS.md). A follow
+         * starts on the branch from the state as located, and keeps the
+         * tighter TP_MIRROR_DEFECT_FOLLOW (at 1.2e-3 edges, 1.2% of the
+         * perturbation, 113k's two relaxations ended 1.5e-13 apart in
+         * energy without the symmetrization). */
+        const int fv = tp_run_fixed_vertex(r);
+        if (b->mirror && b->mirror[fv] == fv) {
+            const double def = tp_mirror_defect(r->mesh, b->mirror, ev.x, fv);
             const double par = tp_mirror_parity(r->mesh, b->mirror, ev.mode);
             cJSON_AddNumberToObject(e, "mirror_defect_edges", def);
             cJSON_AddNumberToObject(e, "mode_parity", par);
-            ev.mirror_signs = par < -TP_MIRROR_PARITY && def < TP_MIRROR_DEFECT * r->cs.switch_amp;
+            const int follow = ev.follow_steps > 0;
+            ev.mirror_signs = par < -TP_MIRROR_PARITY &&
+                              def < (follow ? TP_MIRROR_DEFECT_FOLLOW : TP_MIRROR_DEFECT) * r->cs.switch_amp;
+            if (ev.mirror_signs && !follow) {
+                tp_mirror_symmetrize(r->mesh, b->mirror, ev.x, fv);
+                tp_mirror_antisymmetrize(r->mesh, b->mirror, ev.mode);
+                tp_count("switch.mirror_symmetrized", 1);
+            }
             tp_log(1, "  switch: state %.2e edges from mirror-symmetric, mode parity %+.6f%s\n", def, par,
-                   ev.mirror_signs ? ": the signs are mirror images, one is relaxed" : "");
+                   !ev.mirror_signs ? ""
+                   : follow         ? ": the signs are mirror images, one is followed"
+                                    : ": the signs are mirror images, one is relaxed from the symmetric parts");
         }
         int found = 0;
         double Es = 0;
         t0 = tp_wtime();
-        /* at a bifurcation only: at a fold the mode is the known branch's own
-         * direction, and there is no other branch to follow */
-        ev.follow_steps = kind == TP_EVENT_BIFURCATION ? r->cs.switch_follow : 0;
         const long fp0 = tp_counter_get("switch.follow_points"), fr0 = tp_counter_get("switch.follow_reached");
         rc = tp_cont_switch(&b->ops, &b->co, &ev, dl, r->cs.switch_amp * r->mesh->edge_mean, tp_tube_relax, xref,
                             Eref, 0.01 * r->cs.switch_amp * r->mesh->edge_mean, xs, &found, &Es);
