@@ -123,11 +123,12 @@ typedef struct flip_work {
  * at the last mu first, one LL^T, where asking down (the shift floor, then
  * the ladder from mu / 10) costs three on a snap's indefinite stretch. Any
  * definite P is a valid L-BFGS start; only Newton needs the least shift.
- * The search down runs again after `keep->gap` kept refreshes: 1 after a
- * search that lowered the shift (or found the first), doubled up to
- * TP_LBFGS_KEEP_MAX after one that could not, so a shift that could fall is
- * asked down every other refresh. A kept mu that no longer suffices climbs
- * the ladder from 10 mu, and the next refresh searches down. */
+ * The search down runs again after `keep->gap` kept refreshes (a back-off
+ * of the lift probe's shape, in its struct): 1 after a search that lowered
+ * the shift (or found the first), doubled up to TP_LBFGS_KEEP_MAX after
+ * one that could not, so a shift that could fall is asked down every other
+ * refresh. A kept mu that no longer suffices climbs the ladder from 10 mu,
+ * and the next refresh searches down. */
 static int refactor(tp_model *M, tp_hess *H, const double *x, const tp_solve_opts *o, tp_lift_probe *pb,
                     tp_lift_probe *keep, flip_work *fw, double *mu, tp_solve_stats *st)
 {

@@ -132,11 +132,11 @@ int tp_shift_until_definite(tp_hess *H, const tp_mesh *m, double shift0, double 
  * condition fails); nshift counts the refactorizations that needed a shift.
  * A shift is kept for the next refreshes, one LL^T each while it suffices,
  * and asked down again after 1, 2, 4 ... TP_LBFGS_KEEP_MAX of them
- * (lbfgs.c, refactor): any definite P serves. No stability verdict: finish with tp_newton where one is needed. With
- * opts.flip, P flips H's negative curvatures where H + shift0 I is not
- * definite (tp_hess_flip, linalg.h): H must have room for TP_LBFGS_FLIP
- * more low-rank terms, and is left holding them (reassemble before using
- * it for H). */
+ * (lbfgs.c, refactor): any definite P serves. No stability verdict: finish
+ * with tp_newton where one is needed. With opts.flip, P flips H's negative
+ * curvatures where H + shift0 I is not definite (tp_hess_flip, linalg.h):
+ * H must have room for TP_LBFGS_FLIP more low-rank terms, and is left
+ * holding them (reassemble before using it for H). */
 #define TP_LBFGS_PAIRS 8
 #define TP_LBFGS_REFRESH 20
 #define TP_LBFGS_KEEP_MAX 8 /* refreshes a shift that could not fall is kept, at most */
