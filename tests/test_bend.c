@@ -114,7 +114,7 @@ static void test_wrinkling(void **s)
     assert_true(K_w < 1.5 * Kq);
     assert_string_equal(cJSON_GetObjectItem(e, "reference")->valuestring, "followed");
     assert_true(cJSON_GetObjectItem(e, "reference_negative_eigenvalues")->valueint > 0);
-    /* Following it costs at most two factorizations per step (bend.c's 4
+    /* Following it costs at most two factorizations per step (bend_switch.c's 4
      * predicted steps; 6 in all here, where eight steps from the last state
      * cost 21). */
     assert_true(cJSON_GetObjectItem(e, "reference_factorizations")->valueint <= 8);

@@ -37,7 +37,7 @@
  * (relax_descent = newton) on the cut budget (solver.maxiter 5: 50
  * iterations): it does not reach the collapsed state, the relaxation runs
  * away downhill (torque drop above 5%, "collapse"), and the run stops
- * there with that reason: the runaway path of the switch (bend.c). Before
+ * there with that reason: the runaway path of the switch (bend_switch.c). Before
  * L-BFGS every relaxation of this scene ran away, whatever its budget. Both
  * are skipped under the sanitizer build (TP_ASAN).
  */

@@ -805,7 +805,7 @@ static void test_envelope(void **s)
 
 /* Chord Newton (tp_cont_newton with chord, the switch's reference): the
  * elastica's buckled branch at P = 1.3 P_cr followed in eight load steps of
- * 0.5%, as bend.c follows the known branch. Each step from the last
+ * 0.5%, as bend_switch.c follows the known branch. Each step from the last
  * solution, with and without chord: both must converge (RMS residual below
  * 1e-12) to the same state (their distance below 1e-9: both are within
  * about ftol / lambda_min of the root, and the buckled branch well past

@@ -1,7 +1,7 @@
 /* test_observe.c - the bending rows' hoop-curvature observables and the
- * theory basis (src/run/bend.c, issue 4):
+ * theory basis (src/run/bend_observe.c, issue 4):
  *  - kappa_thth on the innermost line of the central half, computed as
- *    bend.c does (about the smoothed medial axis of tp_geom_axis, with its
+ *    bend_observe.c does (about the smoothed medial axis of tp_geom_axis, with its
  *    central-difference tangents): 1/R for a circular tube, b/a^2 for the
  *    elliptic section (a x, b y) (the ovalized tube's inner line, y = -b);
  *  - theta_w of a synthetic state against its reference: two radial bumps at
@@ -20,7 +20,7 @@
 #include "analysis/surface.h"
 #include "analysis/theory.h"
 
-/* bend.c's choices (CURV_FRAC, THW_WINDOW there) */
+/* bend_observe.c's choices (CURV_FRAC, THW_WINDOW there) */
 #define FRAC 0.5
 #define WINDOW 3
 
@@ -32,7 +32,7 @@ static tp_mesh *tube(double L, double edge)
     return m;
 }
 
-/* kappa_thth of x exactly as bend.c's hoop(): the axis is the smoothed ring
+/* kappa_thth of x exactly as bend_observe.c's hoop(): the axis is the smoothed ring
  * centroids, the tangents their central differences. */
 static void hoop_like_bend(const tp_mesh *m, const double *x, double *kth)
 {

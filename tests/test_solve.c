@@ -532,7 +532,7 @@ static double max_diff(const double *a, const double *b, int n)
     return d;
 }
 
-/* The premise of the switch's one sign (bend.c, mirror.c) on test_lbfgs's
+/* The premise of the switch's one sign (bend_switch.c, mirror.c) on test_lbfgs's
  * scene (lids and hands turned alike, the fixed vertex on the middle
  * plane):
  *  - the energy is mirror invariant: E(M x) = E(x) and g(M x) = M g(x) at

@@ -8,7 +8,7 @@
  * fixed-load sibling. With `chord` an iteration first tries the last
  * factorization (of an earlier iterate) and keeps that step when it halves
  * the residual; only otherwise is H refactored at the iterate. That is for
- * the switch's reference on the unstable known branch (bend.c), whose
+ * the switch's reference on the unstable known branch (bend_switch.c), whose
  * factorizations fall back to the simplicial LDL^T (10-16 LL^Ts each): a
  * chord step costs one solve and one gradient.
  *

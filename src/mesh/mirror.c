@@ -10,7 +10,7 @@
  * Use: at a bifurcation of a mirror-symmetric state whose critical mode is
  * antisymmetric (M phi = -phi), the two perturbed states x* +- a phi are
  * mirror images, and so is everything relaxed from them: one sign is enough
- * (bend.c). A state near symmetric is made exactly so by its symmetric part
+ * (bend_switch.c). A state near symmetric is made exactly so by its symmetric part
  * (x + M x) / 2, a mode by its antisymmetric part (u - M u) / 2
  * (tp_mirror_symmetrize, tp_mirror_antisymmetrize; in place, pair by pair).
  *
