@@ -563,6 +563,76 @@ static void check_mirror_parts(const tp_mesh *m, const int *mir, int fv, const d
     free(w); free(a); free(x);
 }
 
+/* tp_mirror_resolve on an operator that commutes with the mirror,
+ * H p = D p + c M p, D diagonal with d_v = 1 + (z_v - L0/2)^2 (even, the
+ * same for v and m(v)): a symmetric p has p.Hp / p.p = p.Dp / p.p + c, an
+ * antisymmetric one that less c. For the mixed mode u + w (u even, w odd)
+ * with c = +-1 the part kept is w or u, scaled to |u + w|, of parity -1 or
+ * +1, the quotients exact; a mode of one parity is left alone. */
+typedef struct { const tp_mesh *m; const int *mir; double c; } mirror_op;
+
+static void mirror_apply(void *ctx, const double *p, double *hp)
+{
+    const mirror_op *o = ctx;
+    for (int v = 0; v < o->m->nv; v++) {
+        const double d = o->m->x0[3 * v + 2] - 0.5 * o->m->L0, *pm = p + 3 * o->mir[v];
+        for (int k = 0; k < 3; k++) hp[3 * v + k] = (1 + d * d) * p[3 * v + k] + o->c * (k == 2 ? -pm[k] : pm[k]);
+    }
+}
+
+static double quotient(const tp_mesh *m, const double *p, double c)
+{
+    double pdp = 0, pp = 0;
+    for (int v = 0; v < m->nv; v++) {
+        const double d = m->x0[3 * v + 2] - 0.5 * m->L0;
+        for (int k = 0; k < 3; k++) { pdp += (1 + d * d) * p[3 * v + k] * p[3 * v + k]; pp += p[3 * v + k] * p[3 * v + k]; }
+    }
+    return pdp / pp + c;
+}
+
+static void check_mirror_resolve(const tp_mesh *m, const int *mir, const double *u)
+{
+    const int n = 3 * m->nv;
+    double *w = malloc(sizeof(double) * n), *a = malloc(sizeof(double) * n);
+    for (int v = 0; v < m->nv; v++) {
+        const double d = m->x0[3 * v + 2] - 0.5 * m->L0;
+        w[3 * v] = m->x0[3 * v] * d;
+        w[3 * v + 1] = d * d * d;
+        w[3 * v + 2] = m->x0[3 * v + 1] * d * d;
+    }
+    assert_close(tp_mirror_parity(m, mir, w), -1, 1e-12);
+    double uu = 0;
+    for (int i = 0; i < n; i++) uu += (u[i] + w[i]) * (u[i] + w[i]);
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+        mirror_op o = { m, mir, sgn };
+        for (int i = 0; i < n; i++) a[i] = u[i] + w[i];
+        double q[2];
+        int par;
+        assert_int_equal(tp_mirror_resolve(m, mir, a, mirror_apply, &o, q, &par), TP_OK);
+        const double qs = quotient(m, u, sgn), qa = quotient(m, w, -sgn);
+        assert_close(q[0], qs, 1e-12 * fabs(qs));
+        assert_close(q[1], qa, 1e-12 * fabs(qa));
+        assert_int_equal(par, qa < qs ? -1 : 1);
+        assert_int_equal(par, -sgn); /* c = +1 lifts the symmetric part */
+        const double *kept = par < 0 ? w : u;
+        double kk = 0, e = 0, aa = 0;
+        for (int i = 0; i < n; i++) kk += kept[i] * kept[i];
+        for (int i = 0; i < n; i++) {
+            e = fmax(e, fabs(a[i] - sqrt(uu / kk) * kept[i]));
+            aa += a[i] * a[i];
+        }
+        assert_true(e < 1e-12 * sqrt(uu));
+        assert_close(aa, uu, 1e-12 * uu);
+        assert_close(tp_mirror_parity(m, mir, a), par, 1e-12);
+        /* one parity already: unchanged */
+        memcpy(a, w, sizeof(double) * n);
+        assert_int_equal(tp_mirror_resolve(m, mir, a, mirror_apply, &o, q, &par), TP_OK);
+        assert_int_equal(par, 0);
+        assert_memory_equal(a, w, sizeof(double) * n);
+    }
+    free(w); free(a);
+}
+
 static void test_z_mirror_map(void **state)
 {
     for (int al = 0; al < 2; al++)
@@ -601,6 +671,7 @@ static void test_z_mirror_map(void **state)
             }
             assert_close(tp_mirror_parity(m, mir, u), 1, 1e-12);
             check_mirror_parts(m, mir, fv, u);
+            check_mirror_resolve(m, mir, u);
             free(u);
             free(mir);
             m->x0[3 * (m->nv / 3)] += 1e-6 * e; /* one vertex off its mirror image */

@@ -525,6 +525,17 @@ static void mirror_state(const tp_mesh *m, const int *mir, int fv, const double 
     }
 }
 
+/* M u of a displacement u: (u_x, u_y, -u_z) of the mirror vertex */
+static void mirror_disp(const tp_mesh *m, const int *mir, const double *u, double *y)
+{
+    for (int v = 0; v < m->nv; v++) {
+        const double *a = u + 3 * mir[v];
+        y[3 * v] = a[0];
+        y[3 * v + 1] = a[1];
+        y[3 * v + 2] = -a[2];
+    }
+}
+
 static double max_diff(const double *a, const double *b, int n)
 {
     double d = 0;
@@ -550,6 +561,8 @@ static double max_diff(const double *a, const double *b, int n)
  *    images only to round-off), so here
  *    the last check asks that the two signs reach the same minimum, not
  *    two distinct images. */
+static void hess_apply(void *ctx, const double *p, double *hp) { tp_hess_matvec(ctx, p, hp); }
+
 static void test_mirror_relaxations(void **s)
 {
     tp_mesh *m;
@@ -591,6 +604,39 @@ static void test_mirror_relaxations(void **s)
     assert_true(gd < 1e-10 * gn);
     /* the two signs from the symmetric parts */
     tp_mirror_symmetrize(m, mir, x, fv);
+    /* There H commutes with M (tp_mirror_resolve's premise): H M phi = M H
+     * phi to round-off of H phi; and the resolution of the mixed phi gives
+     * the Rayleigh quotients of its parts (phi +- M phi) / 2, keeping the
+     * lower, of parity -+1. */
+    assert_int_equal(tp_model_hessian(M, x, H), TP_OK);
+    double *mu = malloc(sizeof(double) * n), *hu = malloc(sizeof(double) * n), *hm = malloc(sizeof(double) * n);
+    mirror_disp(m, mir, phi, mu);
+    tp_hess_matvec(H, mu, hm);
+    tp_hess_matvec(H, phi, hu);
+    mirror_disp(m, mir, hu, y);
+    double hn = 0;
+    for (int i = 0; i < n; i++) hn = fmax(hn, fabs(hu[i]));
+    fprintf(stderr, "mirror: |H M phi - M H phi| %.3g of |H phi| %.3g\n", max_diff(hm, y, n), hn);
+    assert_true(max_diff(hm, y, n) < 1e-12 * hn);
+    double qd[2];
+    for (int k = 0; k < 2; k++) {
+        const double sg = k ? -1 : 1;
+        for (int i = 0; i < n; i++) xp[i] = 0.5 * (phi[i] + sg * mu[i]);
+        tp_hess_matvec(H, xp, hu);
+        double pp = 0, php = 0;
+        for (int i = 0; i < n; i++) { pp += xp[i] * xp[i]; php += xp[i] * hu[i]; }
+        qd[k] = php / pp;
+    }
+    memcpy(xm, phi, sizeof(double) * n);
+    double q[2];
+    int par;
+    assert_int_equal(tp_mirror_resolve(m, mir, xm, hess_apply, H, q, &par), TP_OK);
+    fprintf(stderr, "mirror: Rayleigh quotients %.6g (symmetric part), %.6g (antisymmetric): parity %+d kept\n", q[0],
+            q[1], par);
+    for (int k = 0; k < 2; k++) assert_close(q[k], qd[k], 1e-10 * fabs(qd[k]));
+    assert_int_equal(par, q[1] < q[0] ? -1 : 1);
+    assert_close(tp_mirror_parity(m, mir, xm), par, 1e-12);
+    free(mu); free(hu); free(hm);
     tp_mirror_antisymmetrize(m, mir, phi);
     const double ar = 0.02 / tp_rms_per_vertex(phi, m->nv);
     for (int i = 0; i < n; i++) { xp[i] = x[i] + ar * phi[i]; xm[i] = x[i] - ar * phi[i]; }

@@ -83,6 +83,17 @@ double tp_mirror_defect(const tp_mesh *m, const int *mir, const double *x, int f
 double tp_mirror_parity(const tp_mesh *m, const int *mir, const double *u);
 void tp_mirror_symmetrize(const tp_mesh *m, const int *mir, double *x, int fv);
 void tp_mirror_antisymmetrize(const tp_mesh *m, const int *mir, double *u);
+/* A mode u of mixed parity at a mirror-symmetric state, resolved: there H
+ * commutes with M, and u mixes a symmetric and an antisymmetric eigenvector
+ * of (nearly) equal eigenvalues. u is replaced by the part, (u + M u) / 2
+ * or (u - M u) / 2, of the lower Rayleigh quotient p.Hp / p.p (apply(ctx,
+ * p, Hp) the product with H), scaled to u's norm; q[0] and q[1] receive the
+ * symmetric and antisymmetric parts' quotients, *parity +1 or -1 for the
+ * part kept (0, u unchanged, where a part is below 1e-10 of u's norm:
+ * round-off of a mode of one parity). Returns TP_OK or
+ * TP_ERR_NOMEM. */
+int tp_mirror_resolve(const tp_mesh *m, const int *mir, double *u, void (*apply)(void *ctx, const double *p, double *Hp),
+                      void *ctx, double q[2], int *parity);
 
 /* Enclosed volume of positions x (3 nv) over the mesh's triangles. */
 double tp_mesh_volume(const tp_mesh *m, const double *x);

@@ -13,6 +13,11 @@
  * (bend_switch.c). A state near symmetric is made exactly so by its symmetric part
  * (x + M x) / 2, a mode by its antisymmetric part (u - M u) / 2
  * (tp_mirror_symmetrize, tp_mirror_antisymmetrize; in place, pair by pair).
+ * A mode of mixed parity at a symmetric state (an eigenvector of a nearly
+ * degenerate pair, one symmetric and one antisymmetric, which the
+ * eigen-solver mixes by round-off) is resolved into the part of lower
+ * Rayleigh quotient (tp_mirror_resolve), so that the switch's direction
+ * does not depend on that round-off.
  *
  * Failure modes: a mesh without the symmetry (a vertex whose mirror point is
  * no vertex within 1e-9 of the mean edge) gives NULL and TP_ERR_INTERNAL;
@@ -22,6 +27,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 typedef struct { double z; int v; } zkey;
 static int cmp_z(const void *a, const void *b)
@@ -114,4 +120,38 @@ void tp_mirror_antisymmetrize(const tp_mesh *m, const int *mir, double *u)
         a[1] = dy; b[1] = -dy;
         a[2] = b[2] = sz;
     }
+}
+
+static double dot(const double *a, const double *b, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += a[i] * b[i];
+    return s;
+}
+
+int tp_mirror_resolve(const tp_mesh *m, const int *mir, double *u, void (*apply)(void *ctx, const double *p, double *Hp),
+                      void *ctx, double q[2], int *parity)
+{
+    const int n = 3 * m->nv;
+    double *ps = tp_malloc(sizeof(double) * n), *pa = tp_malloc(sizeof(double) * n);
+    double *hp = tp_malloc(sizeof(double) * n);
+    if (!ps || !pa || !hp) { free(ps); free(pa); free(hp); return TP_ERR_NOMEM; }
+    /* the symmetric part is u less its antisymmetric part */
+    memcpy(pa, u, sizeof(double) * n);
+    tp_mirror_antisymmetrize(m, mir, pa);
+    for (int i = 0; i < n; i++) ps[i] = u[i] - pa[i];
+    const double ss = dot(ps, ps, n), sa = dot(pa, pa, n), uu = dot(u, u, n);
+    *parity = 0;
+    q[0] = q[1] = 0;
+    if (ss > 1e-20 * uu && sa > 1e-20 * uu) { /* each part above round-off (1e-10 of u's norm) */
+        apply(ctx, ps, hp);
+        q[0] = dot(ps, hp, n) / ss;
+        apply(ctx, pa, hp);
+        q[1] = dot(pa, hp, n) / sa;
+        *parity = q[1] < q[0] ? -1 : 1;
+        const double *keep = *parity < 0 ? pa : ps, scale = sqrt(uu / (*parity < 0 ? sa : ss));
+        for (int i = 0; i < n; i++) u[i] = scale * keep[i];
+    }
+    free(ps); free(pa); free(hp);
+    return TP_OK;
 }

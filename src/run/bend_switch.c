@@ -156,6 +156,8 @@ static int follow_reference(bend *b, tp_cont *c, const tp_event *ev, cJSON *e, i
     return TP_OK;
 }
 
+static void apply_H(void *ctx, const double *p, double *Hp) { tp_hess_matvec(ctx, p, Hp); }
+
 /* A mirror-symmetric state and an antisymmetric mode: the two signs'
  * states are mirror images (mirror.c), of the same energy; one is relaxed.
  * The soft phase mode of a wrinkled branch leaves its states off symmetric
@@ -166,19 +168,48 @@ static int follow_reference(bend *b, tp_cont *c, const tp_event *ev, cJSON *e, i
  * (docs/DECISIONS.md). A follow starts on the branch from the state as
  * located, and keeps the tighter TP_MIRROR_DEFECT_FOLLOW (at 1.2e-3 edges,
  * 1.2% of the perturbation, 113k's two relaxations ended 1.5e-13 apart in
- * energy without the symmetrization). */
-static void mirror_signs(bend *b, tp_event *ev, cJSON *e)
+ * energy without the symmetrization).
+ *
+ * A bifurcation's mode of mixed parity at such a state (|parity| below
+ * TP_MIRROR_PARITY: a symmetric and an antisymmetric eigenvector of nearly
+ * equal eigenvalues, which ARPACK returns mixed by round-off; 113k's onset,
+ * 0 -> 4, gave parity +0.9994 in one run and +0.553 in another) is
+ * resolved first, at the symmetrized state, into its part of the lower
+ * Rayleigh quotient (tp_mirror_resolve, H assembled there): the switch's
+ * direction is then a definite eigenvector, not the round-off's choice
+ * within the pair. */
+static int mirror_signs(bend *b, int kind, tp_event *ev, cJSON *e)
 {
     tp_run *r = b->r;
     const int fv = tp_run_fixed_vertex(r);
-    if (!b->mirror || b->mirror[fv] != fv) return;
+    if (!b->mirror || b->mirror[fv] != fv) return TP_OK;
     const double def = tp_mirror_defect(r->mesh, b->mirror, ev->x, fv);
-    const double par = tp_mirror_parity(r->mesh, b->mirror, ev->mode);
+    double par = tp_mirror_parity(r->mesh, b->mirror, ev->mode);
     cJSON_AddNumberToObject(e, "mirror_defect_edges", def);
     cJSON_AddNumberToObject(e, "mode_parity", par);
     const int follow = ev->follow_steps > 0;
-    ev->mirror_signs = par < -TP_MIRROR_PARITY &&
-                       def < (follow ? TP_MIRROR_DEFECT_FOLLOW : TP_MIRROR_DEFECT) * r->cs.switch_amp;
+    const double dmax = (follow ? TP_MIRROR_DEFECT_FOLLOW : TP_MIRROR_DEFECT) * r->cs.switch_amp;
+    if (kind == TP_EVENT_BIFURCATION && !follow && fabs(par) < TP_MIRROR_PARITY && def < dmax) {
+        tp_mirror_symmetrize(r->mesh, b->mirror, ev->x, fv);
+        tp_model_params_of(r->model)->theta = ev->lam;
+        double q[2];
+        int keep;
+        int rc = tp_model_hessian(r->model, ev->x, r->H);
+        if (!rc) rc = tp_mirror_resolve(r->mesh, b->mirror, ev->mode, apply_H, r->H, q, &keep);
+        if (rc) return rc;
+        if (keep) {
+            const double p0 = par;
+            par = tp_mirror_parity(r->mesh, b->mirror, ev->mode);
+            cJSON *mr = cJSON_AddObjectToObject(e, "mode_resolved");
+            cJSON_AddNumberToObject(mr, "parity", par);
+            cJSON_AddNumberToObject(mr, "rayleigh_symmetric", q[0]);
+            cJSON_AddNumberToObject(mr, "rayleigh_antisymmetric", q[1]);
+            tp_count("switch.mode_resolved", 1);
+            tp_log(1, "  switch: mode parity %+.6f resolved to its %s part (Rayleigh quotients %.6e symmetric, "
+                      "%.6e antisymmetric)\n", p0, keep < 0 ? "antisymmetric" : "symmetric", q[0], q[1]);
+        }
+    }
+    ev->mirror_signs = par < -TP_MIRROR_PARITY && def < dmax;
     if (ev->mirror_signs && !follow) {
         tp_mirror_symmetrize(r->mesh, b->mirror, ev->x, fv);
         tp_mirror_antisymmetrize(r->mesh, b->mirror, ev->mode);
@@ -188,6 +219,7 @@ static void mirror_signs(bend *b, tp_event *ev, cJSON *e)
            !ev->mirror_signs ? ""
            : follow          ? ": the signs are mirror images, one is followed"
                              : ": the signs are mirror images, one is relaxed from the symmetric parts");
+    return TP_OK;
 }
 
 /* states/event_NN_<what>.vtu of xs, named in the switch's entry sw */
@@ -284,7 +316,7 @@ int bend_switch(bend *b, tp_cont *c, int kind, tp_event *ev, const obs *o, cJSON
     /* at a bifurcation only: at a fold the mode is the known branch's own
      * direction, and there is no other branch to follow */
     ev->follow_steps = kind == TP_EVENT_BIFURCATION ? r->cs.switch_follow : 0;
-    mirror_signs(b, ev, e);
+    if ((rc = mirror_signs(b, kind, ev, e)) != TP_OK) { free(xref); return rc; }
     int found = 0;
     double Es = 0;
     t0 = tp_wtime();
