@@ -101,6 +101,12 @@ static void test_wrinkling(void **s)
     double lo = cJSON_GetObjectItem(e, "theta_bracket_deg_lo")->valuedouble;
     double hi = cJSON_GetObjectItem(e, "theta_bracket_deg_hi")->valuedouble;
     assert_true(fabs(hi - lo) <= 1e-6 * hi * 1.0001 + 1e-12);
+    /* a crossing, not a jump (events.c): the test function of opposite
+     * signs at the bracket's ends, and no test_function_jump */
+    const cJSON *fb = cJSON_GetObjectItem(e, "test_function_bracket");
+    assert_int_equal(cJSON_GetArraySize(fb), 2);
+    assert_true(cJSON_GetArrayItem(fb, 0)->valuedouble * cJSON_GetArrayItem(fb, 1)->valuedouble <= 0);
+    assert_null(cJSON_GetObjectItem(e, "test_function_jump"));
     cJSON *m = cJSON_GetObjectItem(e, "mode");
     assert_true(fabs(cJSON_GetObjectItem(m, "phi_peak_deg")->valuedouble + 90) < 30); /* compressed side */
     cJSON *sw = cJSON_GetObjectItem(e, "switch");

@@ -52,6 +52,8 @@ typedef struct dense {
     int nfactor_below;
     int unusable;               /* solves fail until the next factorization (a failed LL^T left in place) */
     double descent_res;         /* nonzero: the force stopped_descent reports (else its true one) */
+    double jump, jump_lam;      /* nonzero jump: eigs adds it to the lowest eigenvalue below jump_lam
+                                   (another family of states on that side, whose soft mode is stiffer) */
 } dense;
 
 static double d_energy(void *ctx, const double *x, double l) { dense *d = ctx; return d->E(x, l, d->p); }
@@ -114,7 +116,7 @@ static int d_eigs(void *ctx, const double *x, double l, int k, const double *war
     d_factor(ctx, x, l, 1, &fi);
     if (k > d->n) k = d->n;
     for (int j = 0; j < k; j++) {
-        ev[j] = d->w[j] - d->floor;
+        ev[j] = d->w[j] - d->floor + (j == 0 && d->jump != 0 && l < d->jump_lam ? d->jump : 0);
         if (vec) for (int i = 0; i < d->n; i++) vec[(size_t)j * d->n + i] = d->Q[i * d->n + j];
     }
     for (int j = 0; j < d->n; j++) d->w[j] -= d->sigma + d->floor;
@@ -579,6 +581,7 @@ static void test_elastica_pitchfork(void **s)
      * (1e-9 relative on lambda; allow 1e-8); the continuum value within the
      * discretisation error, which is (1 - (2N/(2N+1))^2) ~ 1/N relative. */
     assert_rel(e.lam, Pcr, 1e-8);
+    assert_false(e.jump); /* a crossing: f at the ends within slope x width */
     assert_true(fabs(e.lam / Pcont - 1) < 1.2 / el.N);
     assert_int_equal(e.multiplicity, 1);
     assert_close(e.evals[0], 0.0, 1e-6 * el.EI / el.h);
@@ -695,6 +698,46 @@ static void test_bifurcation_on_a_step(void **s)
     assert_int_equal(tp_cont_switch(&ops, &o, &e, dP, 0.1, NULL, xref, Eref, 1e-3, xs, &found, &Es), TP_OK);
     assert_int_equal(found, TP_SWITCH_FOUND);
     assert_true(Es < Eref);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
+/* A test function that jumps across zero instead of passing it: the
+ * elastica's lowest eigenvalue, raised by 0.5 (about 50 times its value at
+ * the step's end) below lambda_j = 1.01 P_cr, as where the corrector lands
+ * on one family of states on one side and another on the other (113k's
+ * wrinkled branch, docs/DECISIONS.md). The crossing the location can find
+ * is the jump: located to the event tolerance (1e-6, the scenes') there,
+ * with bisections (cont.locate_bisect) once the secant creeps: 39
+ * evaluations, 18 of them bisections (log2 of the step over the tolerance
+ * is 17). Pure Illinois took 60, the cap, and stopped unlocated. */
+static void test_locate_across_a_jump(void **s)
+{
+    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
+    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    o.event_tol = 1e-6; /* the scenes' analysis.event_tol */
+    const double Pcr = e_Pcr(&el);
+    d.jump = 0.5;
+    d.jump_lam = 1.01 * Pcr;
+    const long b0 = tp_counter_get("cont.locate_bisect");
+    int found;
+    tp_event e;
+    tp_cont *c = locate_first_bifurcation(&ops, &o, &d, 0, &e, &found);
+    assert_true(found);
+    fprintf(stderr, "jump: step end %.9g, located %.12g (lambda_j %.12g) after %d evaluations, %ld bisections\n",
+            tp_cont_lambda(c), e.lam, d.jump_lam, e.iterations, tp_counter_get("cont.locate_bisect") - b0);
+    assert_true(tp_cont_lambda(c) > d.jump_lam);
+    assert_true(e.located);
+    assert_true(e.lam_bracket[0] < d.jump_lam && d.jump_lam <= e.lam_bracket[1]);
+    assert_rel(e.lam, d.jump_lam, 1e-6);
+    assert_true(e.iterations <= 45);
+    assert_true(tp_counter_get("cont.locate_bisect") > b0);
+    /* the jump is reported: f at the ends near 0.5 + eig and eig(lambda_j) */
+    assert_true(e.jump);
+    assert_true(e.f_bracket[0] > 0.4 && e.f_bracket[1] < 0);
     tp_event_clear(&e);
     tp_cont_free(&c);
 }
@@ -1418,6 +1461,7 @@ int main(void)
         cmocka_unit_test(test_elastica_pitchfork),
         cmocka_unit_test(test_bifurcation_on_a_step),
         cmocka_unit_test(test_locate_bracket_end_is_the_step),
+        cmocka_unit_test(test_locate_across_a_jump),
         cmocka_unit_test(test_envelope),
         cmocka_unit_test(test_chord_newton),
         cmocka_unit_test(test_stop_flag),

@@ -149,6 +149,10 @@ typedef struct tp_event {
     int iterations;           /* test-function evaluations */
     double lam_bracket[2];
     int located;              /* the bracket narrowed to event_tol (else a corrector failure stopped it) */
+    double f_bracket[2];      /* the test function at the bracket's ends (lam_bracket) */
+    int jump;                 /* located, and f at both ends over 100 times what the first bracket's
+                                 slope gives over the last one's width: f jumps across zero there
+                                 (two families of states met by the corrector), no crossing */
     int mirror_signs;         /* set by the caller: x +- a mode are images of each other under a symmetry
                                  of the problem, so tp_cont_switch relaxes the + sign alone */
     double w;                 /* the located branch's arc-length weight on x (tp_cont_switch's follow) */

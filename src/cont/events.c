@@ -12,7 +12,15 @@
  * Illinois regula falsi keeps a bracket [s_lo, s_hi] with opposite signs and
  * stops when the lambdas at its ends differ by less than event_tol
  * max(|lambda|, 1e-8), or after 60 evaluations ("cont.locate_iter"); the
- * located point is the end with the smaller |f|.
+ * located point is the end with the smaller |f|. Where the same end has
+ * been replaced TP_LOCATE_CREEP times in a row despite Illinois's halving
+ * of the other's f, the next sample bisects ("cont.locate_bisect"): the
+ * secant creeps there, as it does from an end whose f is an outlier (113k's
+ * soft phase mode: a sample on a nearby family of states, f 2.5e-8 between
+ * ends of 8e-10 and -4.8e-9) or across a jump of f (the corrector landing
+ * on one family of states on one side and another on the other, where f
+ * never passes zero: then the located point is the jump, to the tolerance,
+ * and ev->jump says so).
  *
  * Failure modes: a corrector failure inside the bracket (no convergence, or
  * a numerical failure such as a singular bordered system) is retried aside,
@@ -28,6 +36,11 @@
 #include <string.h>
 
 typedef struct { double f, lam; int neg; int ok; int j; } sample;
+
+/* Same-end replacements in a row after which the next sample bisects. In a
+ * smooth crossing Illinois changes ends after two (the quick start's and
+ * bend_p026's locations, 113k's tail); a third is creeping. */
+#define TP_LOCATE_CREEP 3
 
 /* vref (may be NULL): the crossing mode at the far end of the bracket; the
  * test function is then the eigenvalue whose eigenvector overlaps it most,
@@ -178,8 +191,10 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
     }
     if ((rc = test_fn(c, kind, kidx, vref, slo, x, evals, evecs, &lo)) != TP_OK) goto out;
     double best = INFINITY;
+    double flo = lo.f, fhi = hi.f; /* the ends' f, without Illinois's halving */
+    const double slope0 = fabs(hi.f - lo.f) / (shi - slo);
     const int continuous = kind == TP_EVENT_FOLD || c->ops.eigs != NULL; /* else f is a sign */
-    int side = 0, it;
+    int side = 0, same = 0, it; /* same: replacements of the end `side` in a row */
     for (it = 0; it < 60 && lo.ok && hi.ok; it++) {
         if (c->o.stop && *c->o.stop) {
             tp_error_set(TP_ERR_INTERRUPTED, "event location interrupted by signal %d after %d evaluations "
@@ -192,10 +207,11 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             break;
         }
         double s;
-        if (continuous && lo.f * hi.f < 0)
+        if (continuous && lo.f * hi.f < 0 && same < TP_LOCATE_CREEP)
             s = shi - hi.f * (shi - slo) / (hi.f - lo.f);
         else
             s = 0.5 * (slo + shi);
+        if (continuous && same >= TP_LOCATE_CREEP) tp_count("cont.locate_bisect", 1);
         if (!(s > slo && s < shi)) s = 0.5 * (slo + shi);
         if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
         /* A failed evaluation (most often a sample next to the singular
@@ -223,19 +239,28 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             ev->x = xb; /* marks "have a point" */
         }
         /* Illinois: halve the retained end's value when the same side is kept twice. */
+        const int prev_side = side;
         if ((mid.f < 0) == (lo.f < 0)) {
-            slo = s; lo = mid;
+            slo = s; lo = mid; flo = mid.f;
             if (side == -1) hi.f *= 0.5;
             side = -1;
         } else {
-            shi = s; hi = mid;
+            shi = s; hi = mid; fhi = mid.f;
             if (side == 1) lo.f *= 0.5;
             side = 1;
         }
+        same = side == prev_side ? same + 1 : 1;
     }
     ev->iterations = it;
     ev->lam_bracket[0] = lo.lam;
     ev->lam_bracket[1] = hi.lam;
+    ev->f_bracket[0] = flo;
+    ev->f_bracket[1] = fhi;
+    /* A crossing leaves |f| at the ends within slope x width, the slope
+     * hardly 100 times the first bracket's; a jump leaves both where they
+     * were (113k's wrinkled branch: -8.2e-10 and 2.3e-8 across 1e-6 of
+     * the step). */
+    ev->jump = ev->located && continuous && fmin(fabs(flo), fabs(fhi)) > 100 * slope0 * (shi - slo);
     if (!ev->x) { /* no interior sample: take the nearer end */
         const int use_hi = fabs(hi.f) < fabs(lo.f);
         if (use_hi) memcpy(xb, c->x, sizeof(double) * n);

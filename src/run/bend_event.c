@@ -40,6 +40,17 @@ static int describe(bend *b, int kind, int branch, int id, const tp_event *ev, c
                        "the location stopped inside the bracket [%.6f, %.6f] deg",
                     id, fabs(ev->lam_bracket[1] - ev->lam_bracket[0]) / DEG, r->cs.event_tol,
                     r->cs.event_tol * fabs(ev->lam) / DEG, ev->lam_bracket[0] / DEG, ev->lam_bracket[1] / DEG);
+    cJSON *fb = cJSON_AddArrayToObject(e, "test_function_bracket");
+    for (int i = 0; i < 2; i++) cJSON_AddItemToArray(fb, cJSON_CreateNumber(ev->f_bracket[i]));
+    if (ev->jump) {
+        cJSON_AddBoolToObject(e, "test_function_jump", 1);
+        tp_run_warn(r, "event %d: the test function jumps across zero at theta %.6f deg (%.3g and %.3g at the "
+                       "bracket's ends, %.3g deg apart) instead of passing it: the corrector meets two families "
+                       "of states there, and the event is where the branch changes family, not a crossing on "
+                       "one (a soft mode below the floor shift, docs/DECISIONS.md)",
+                    id, ev->lam / DEG, ev->f_bracket[0], ev->f_bracket[1],
+                    fabs(ev->lam_bracket[1] - ev->lam_bracket[0]) / DEG);
+    }
     cJSON_AddNumberToObject(e, "gamma_deg", o->gamma / DEG);
     cJSON_AddNumberToObject(e, "kappa_hat_lids", o->kappa_lids);
     cJSON_AddNumberToObject(e, "K_hat_lids", o->K_lids);
