@@ -181,7 +181,7 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
         return TP_ERR_NOMEM;
     }
     int rc;
-    sample lo, hi, mid;
+    sample lo = { 0 }, hi = { 0 }, mid = { 0 }; /* zeroed: slope0 reads the ends' f before they are known ok */
     double slo = 0, shi = c->ds_taken;
     double *vref = NULL;
     if ((rc = test_fn(c, kind, kidx, NULL, shi, x, evals, evecs, &hi)) != TP_OK) goto out;
