@@ -10,9 +10,10 @@
  * Use: at a bifurcation of a mirror-symmetric state whose critical mode is
  * antisymmetric (M phi = -phi), the two perturbed states x* +- a phi are
  * mirror images, and so is everything relaxed from them: one sign is enough
- * (bend_switch.c). A state near symmetric is made exactly so by its symmetric part
- * (x + M x) / 2, a mode by its antisymmetric part (u - M u) / 2
- * (tp_mirror_symmetrize, tp_mirror_antisymmetrize; in place, pair by pair).
+ * (bend_switch.c). A state near symmetric is made exactly so by its
+ * symmetric part (x + M x) / 2, a mode by its antisymmetric part
+ * (u - M u) / 2 (tp_mirror_symmetrize, tp_mirror_antisymmetrize; in place,
+ * pair by pair).
  * A mode of mixed parity at a symmetric state (an eigenvector of a nearly
  * degenerate pair, one symmetric and one antisymmetric, which the
  * eigen-solver mixes by round-off) is resolved into the part of lower
