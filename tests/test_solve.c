@@ -543,6 +543,9 @@ static double max_diff(const double *a, const double *b, int n)
     return d;
 }
 
+/* tp_mirror_resolve's product with H */
+static void hess_apply(void *ctx, const double *p, double *hp) { tp_hess_matvec(ctx, p, hp); }
+
 /* The premise of the switch's one sign (bend_switch.c, mirror.c) on test_lbfgs's
  * scene (lids and hands turned alike, the fixed vertex on the middle
  * plane):
@@ -561,8 +564,6 @@ static double max_diff(const double *a, const double *b, int n)
  *    images only to round-off), so here
  *    the last check asks that the two signs reach the same minimum, not
  *    two distinct images. */
-static void hess_apply(void *ctx, const double *p, double *hp) { tp_hess_matvec(ctx, p, hp); }
-
 static void test_mirror_relaxations(void **s)
 {
     tp_mesh *m;
@@ -590,13 +591,10 @@ static void test_mirror_relaxations(void **s)
     const double E = tp_model_gradient(M, x, g, NULL);
     mirror_state(m, mir, fv, x, y);
     const double Ey = tp_model_gradient(M, y, gy, NULL);
-    double gd = 0, gn = 0;
-    for (int v = 0; v < m->nv; v++)
-        for (int c = 0; c < 3; c++) {
-            const double mg = (c == 2 ? -1 : 1) * g[3 * mir[v] + c];
-            gd = fmax(gd, fabs(gy[3 * v + c] - mg));
-            gn = fmax(gn, fabs(g[3 * v + c]));
-        }
+    mirror_disp(m, mir, g, xp); /* M g(x) */
+    double gn = 0;
+    for (int i = 0; i < n; i++) gn = fmax(gn, fabs(g[i]));
+    const double gd = max_diff(gy, xp, n);
     fprintf(stderr, "mirror: defect %.3g edges, E %.15g against %.15g, |g(Mx) - M g(x)| %.3g of %.3g\n",
             tp_mirror_defect(m, mir, x, fv), E, Ey, gd, gn);
     assert_true(tp_mirror_defect(m, mir, x, fv) > 1e-3);

@@ -207,11 +207,12 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             break;
         }
         double s;
-        if (continuous && lo.f * hi.f < 0 && same < TP_LOCATE_CREEP)
+        const int creep = continuous && same >= TP_LOCATE_CREEP;
+        if (continuous && lo.f * hi.f < 0 && !creep)
             s = shi - hi.f * (shi - slo) / (hi.f - lo.f);
         else
             s = 0.5 * (slo + shi);
-        if (continuous && same >= TP_LOCATE_CREEP) tp_count("cont.locate_bisect", 1);
+        if (creep) tp_count("cont.locate_bisect", 1);
         if (!(s > slo && s < shi)) s = 0.5 * (slo + shi);
         if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
         /* A failed evaluation (most often a sample next to the singular
