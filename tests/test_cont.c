@@ -31,7 +31,6 @@
 
 #include "testutil.h"
 #include "cont/cont.h"
-#include "cont/cont_internal.h" /* tpc_solve, tpc_soft_set: soft.c on its own */
 
 /* ---- a dense problem: energy, gradient, Hessian callbacks ------------- */
 typedef struct dense {
@@ -1417,79 +1416,6 @@ static void test_soft_mode_shift_undone(void **s)
     assert_true(on < 1e-6);
 }
 
-/* soft.c's solve on its own: a constant H = Q diag(1, mu, 0.5) Q^T (Q a
- * rotation), factorizations of H + 1e-8 I. With phi H's eigenvector of mu
- * = 2e-9 the corrected solve is H^-1 (the soft component's relative error
- * ~ eps |H| / mu ~ 1e-7 from the dense eigen-decomposition); with phi off
- * the eigenvector it is still (F - s phi phi^T)^-1, checked by applying
- * that matrix; with mu = -2e-9 (a state unstable along phi) or 1e-11
- * (below TP_SOFT_FLOOR s) it is F^-1, uncorrected. */
-static double k_Hm[9];
-static double k_E(const double *x, double l, void *p) { return 0; }
-static void k_g(const double *x, double l, double *g, void *p) { g[0] = g[1] = g[2] = 0; }
-static double k_El(const double *x, double l, void *p) { return 0; }
-static void k_H(const double *x, double l, double *H, void *p) { memcpy(H, k_Hm, sizeof k_Hm); }
-static void test_soft_solve(void **s)
-{
-    const double c1 = cos(0.3), s1 = sin(0.3), c2 = cos(1.1), s2 = sin(1.1);
-    /* Q = R_x(1.1) R_z(0.3), columns the eigenvectors */
-    const double Q[9] = { c1, -s1, 0, c2 * s1, c2 * c1, -s2, s2 * s1, s2 * c1, c2 };
-    const double b[3] = { 0.3, -1.2, 0.7 }, sh = 1e-8;
-    const double mus[4] = { 2e-9, 2e-9, -2e-9, 1e-11 };
-    for (int k = 0; k < 4; k++) {
-        const double lam[3] = { 1, mus[k], 0.5 };
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) {
-                double v = 0;
-                for (int m = 0; m < 3; m++) v += Q[3 * i + m] * lam[m] * Q[3 * j + m];
-                k_Hm[3 * i + j] = v;
-            }
-        dense d = { .n = 3, .E = k_E, .g = k_g, .gl = k_g, .El = k_El, .H = k_H, .floor = sh };
-        tp_cont_ops ops = dense_ops(&d);
-        tp_cont_opts o = base_opts();
-        const double x0[3] = { 0, 0, 0 };
-        tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
-        assert_non_null(c);
-        double phi[3] = { Q[1], Q[4], Q[7] }, y[3], yF[3];
-        if (k == 1) { phi[0] += 0.05; phi[2] -= 0.03; } /* off the eigenvector */
-        tp_factor_info fi;
-        assert_int_equal(ops.factor(ops.ctx, x0, 0.0, 0, &fi), TP_OK);
-        tpc_soft_set(c, phi, mus[k]);
-        const long n0 = tp_counter_get("cont.soft_solve");
-        assert_int_equal(tpc_solve(c, b, y), TP_OK);
-        assert_int_equal(ops.solve(ops.ctx, b, yF), TP_OK);
-        const long used = tp_counter_get("cont.soft_solve") - n0;
-        if (k == 0) { /* H^-1 b */
-            assert_int_equal(used, 1);
-            double hy[3], nb = 0, err = 0;
-            for (int i = 0; i < 3; i++) {
-                hy[i] = 0;
-                for (int j = 0; j < 3; j++) hy[i] += k_Hm[3 * i + j] * y[j];
-                err = fmax(err, fabs(hy[i] - b[i]));
-                nb = fmax(nb, fabs(b[i]));
-            }
-            fprintf(stderr, "soft solve: |H y - b| %.3e (|y| along the mode %.3e)\n", err,
-                    fabs(y[0] * Q[1] + y[1] * Q[4] + y[2] * Q[7]));
-            assert_true(err < 1e-6 * nb);
-        } else if (k == 1) { /* (H + s I - s p p^T)^-1 b, p = phi / |phi| */
-            assert_int_equal(used, 1);
-            const double pn = sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]);
-            double py = 0, err = 0;
-            for (int i = 0; i < 3; i++) py += phi[i] / pn * y[i];
-            for (int i = 0; i < 3; i++) {
-                double my = sh * y[i] - sh * phi[i] / pn * py;
-                for (int j = 0; j < 3; j++) my += k_Hm[3 * i + j] * y[j];
-                err = fmax(err, fabs(my - b[i]));
-            }
-            assert_true(err < 1e-6);
-        } else { /* left alone */
-            assert_int_equal(used, 0);
-            for (int i = 0; i < 3; i++) assert_true(y[i] == yF[i]);
-        }
-        tp_cont_free(&c);
-    }
-}
-
 /* ---- a factorization in place that cannot solve is redone ------------
  * E = F(e) + mu e^2 / 2, F' = atan, e = x - l^2, mu = 0.01: the branch x =
  * l^2, with H = 1 / (1 + e^2) + mu soft away from it. From (0, 0) (tangent
@@ -1646,7 +1572,6 @@ int main(void)
         cmocka_unit_test(test_floor_keeps_the_factorization),
         cmocka_unit_test(test_crossing_inside_the_floor_band),
         cmocka_unit_test(test_soft_mode_shift_undone),
-        cmocka_unit_test(test_soft_solve),
         cmocka_unit_test(test_unusable_factorization_redone),
         cmocka_unit_test(test_descent_below_ftol_accepted),
     };

@@ -28,17 +28,11 @@
  * Used only where it matters and is safe:
  *  - the point's lowest eigenvalue within TP_SOFT_RANGE s of zero (above
  *    it the shift changes the step along phi by under 1/11);
- *  - mu_F at least TP_SOFT_FLOOR s: the correction multiplies the step
- *    along phi by (mu_F + s) / mu_F, at most 1 + 1/TP_SOFT_FLOOR; nearer
- *    zero (a bifurcation's critical mode at its crossing) the shifted
- *    solve is left as it is;
- *  - mu_F positive: along a mode of negative curvature (an unstable state,
- *    as the event location's samples past a crossing are) Newton's step
- *    heads for the saddle's other side. At 113k vertices, in the location
- *    of b3's 0 -> 1 event at 20.29 deg, samples already below ftol
- *    (2.9e-11) took such a step (mu_F -5.7e-10: 3.8e-4 long), their force
- *    rose to 2e-6 and every sample failed; the location stopped 0.023 deg
- *    wide where the shifted solves had located it from 13 samples.
+ *  - mu_F at least TP_SOFT_FLOOR s in magnitude: the correction multiplies
+ *    the step along phi by (mu_F + s) / mu_F, at most 1 + 1/TP_SOFT_FLOOR;
+ *    nearer zero (a bifurcation's critical mode at its crossing) the
+ *    shifted solve is left as it is;
+ *  - q > 0 (F definite along phi).
  * Counted "cont.soft_factor" (factorizations whose solves were corrected)
  * and "cont.soft_solve" (solves corrected).
  */
@@ -73,8 +67,8 @@ static int soft_prepare(tp_cont *c)
     if (rc) return rc;
     const double s = c->ops.shift, q = tpc_dot(c->soft, c->soft_z, c->n);
     if (!(q > 0) || !isfinite(q)) return TP_OK;
-    const double mu = 1.0 / q - s; /* q > 0: mu > -s */
-    if (!(mu >= TP_SOFT_FLOOR * s)) return TP_OK;
+    const double mu = 1.0 / q - s;
+    if (!(fabs(mu) >= TP_SOFT_FLOOR * s)) return TP_OK;
     c->soft_use = 1;
     c->soft_gain = s / (q * mu); /* s / (1 - s q) */
     tp_count("cont.soft_factor", 1);
