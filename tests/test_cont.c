@@ -19,8 +19,6 @@
  *  - with factorizations of H + s I, a crossing inside (-s, 0) is counted
  *    from the eigenvalues: found, located, and a switched state with an
  *    eigenvalue there rejected as unstable;
- *  - with factorizations of H + s I, the shift is taken back along a soft
- *    mode below s: the branch's soft component converges;
  *  - a factorization in place that cannot solve is redone at the iterate;
  *  - a descent stopped below ftol by its own limit is accepted.
  * The linear algebra is dense (an eigen-decomposition per factorization),
@@ -149,7 +147,7 @@ static int d_bsolve(void *ctx, const double *x, double l, const double *col, con
 }
 static tp_cont_ops dense_ops(dense *d)
 {
-    tp_cont_ops o = { .n = d->n, .nnode = d->n, .shift = d->floor, .ctx = d, .energy = d_energy, .gradient = d_grad,
+    tp_cont_ops o = { .n = d->n, .nnode = d->n, .ctx = d, .energy = d_energy, .gradient = d_grad,
                       .dgrad_dlam = d_gl, .dE_dlam = d_El, .factor = d_factor, .solve = d_solve, .eigs = d_eigs,
                       .bsolve = d_bsolve };
     return o;
@@ -1317,105 +1315,6 @@ static void test_crossing_inside_the_floor_band(void **s)
     tp_cont_free(&c);
 }
 
-/* ---- the floor shift taken back along a soft mode (soft.c) ----------
- * E = e^2/2 + EPS e d + MU d^2/2 + Q d^4/4, e = u - l, d = y - C l^2,
- * with every factorization of H + 1e-8 I (the tube's floor shift at 113k
- * vertices, 8.7e-9). The branch is e = d = 0 (u = l, y = C l^2); H there
- * is [[1, EPS], [EPS, MU]], whose lowest eigenvalue MU - EPS^2 / (1 - MU)
- * ~ 1.9e-9 lies below the shift, as the phase mode of 113k's wrinkled
- * branch does (1e-9). The shifted Newton step along that mode is
- * mu / (mu + s) ~ 0.16 of the exact one, and the force along it is mu
- * times the error: at ftol 1e-9 a point is accepted with d ~ 1e-2, the
- * tangent's y part ~ 0.16 of the branch's. Undone along the point's
- * lowest eigenvector (ops.shift known), the step along it is Newton's: d
- * converges with the rest. The branch's curvature leaves the predictor
- * off it whatever the tangent, and the quartic term (curvature 3 Q d^2 ~
- * 3e-11 at d ~ 1e-2) makes the curvature along the mode at an iterate
- * differ from the point's, which the correction reads from the
- * factorization. */
-#define SOFT2_EPS 1e-5
-#define SOFT2_MU 2e-9
-#define SOFT2_Q 1e-7
-#define SOFT2_C 1.0
-static double s2_E(const double *x, double l, void *p)
-{
-    const double e = x[0] - l, d = x[1] - SOFT2_C * l * l;
-    return 0.5 * e * e + SOFT2_EPS * e * d + 0.5 * SOFT2_MU * d * d + 0.25 * SOFT2_Q * d * d * d * d;
-}
-static void s2_g(const double *x, double l, double *g, void *p)
-{
-    const double e = x[0] - l, d = x[1] - SOFT2_C * l * l;
-    g[0] = e + SOFT2_EPS * d;
-    g[1] = SOFT2_EPS * e + SOFT2_MU * d + SOFT2_Q * d * d * d;
-}
-static void s2_gl(const double *x, double l, double *g, void *p)
-{
-    const double d = x[1] - SOFT2_C * l * l, dd = 2 * SOFT2_C * l; /* -d(d)/dl */
-    g[0] = -1 - SOFT2_EPS * dd;
-    g[1] = -SOFT2_EPS - dd * (SOFT2_MU + 3 * SOFT2_Q * d * d);
-}
-static double s2_El(const double *x, double l, void *p)
-{
-    double g[2];
-    s2_g(x, l, g, p);
-    return -g[0] - 2 * SOFT2_C * l * g[1];
-}
-static void s2_H(const double *x, double l, double *H, void *p)
-{
-    const double d = x[1] - SOFT2_C * l * l;
-    H[0] = 1;
-    H[1] = H[2] = SOFT2_EPS;
-    H[3] = SOFT2_MU + 3 * SOFT2_Q * d * d;
-}
-/* The largest |y - C l^2| over the points to l = 0.5; *nsoft the solves
- * corrected. */
-static double soft_branch_error(int shift_known, long *nsoft)
-{
-    dense d = { .n = 2, .E = s2_E, .g = s2_g, .gl = s2_gl, .El = s2_El, .H = s2_H, .floor = 1e-8 };
-    tp_cont_ops ops = dense_ops(&d);
-    if (!shift_known) ops.shift = 0;
-    tp_cont_opts o = base_opts();
-    o.ftol = 1e-9;
-    o.nev = 2;
-    const double x0[2] = { 0, 0 };
-    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
-    assert_non_null(c);
-    const long k0 = tp_counter_get("cont.soft_solve");
-    tp_cont_point pt;
-    tp_reason why;
-    int ev, steps = 0;
-    double worst = 0;
-    while (tp_cont_lambda(c) < 0.5 && steps < 200) {
-        assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
-        assert_int_equal(why == TP_STEP_TOO_SMALL, 0);
-        assert_int_equal(ev, TP_EVENT_NONE);
-        assert_int_equal(pt.neg, 0);
-        const double *x = tp_cont_x(c), l = tp_cont_lambda(c);
-        assert_true(pt.res < o.ftol);
-        worst = fmax(worst, fabs(x[1] - SOFT2_C * l * l));
-        steps++;
-    }
-    assert_true(steps >= 5);
-    *nsoft = tp_counter_get("cont.soft_solve") - k0;
-    tp_cont_free(&c);
-    return worst;
-}
-static void test_soft_mode_shift_undone(void **s)
-{
-    long n_on, n_off;
-    const double on = soft_branch_error(1, &n_on), off = soft_branch_error(0, &n_off);
-    fprintf(stderr, "soft mode: |y - C l^2| up to %.3e with the shift undone along it (%ld solves corrected), "
-                    "%.3e without\n", on, n_on, off);
-    assert_true(n_on > 0);
-    assert_int_equal(n_off, 0);
-    /* the premise: the shifted corrector stops with the mode unconverged */
-    assert_true(off > 1e-3);
-    /* undone: the force test bounds d by ftol sqrt(2) / mu ~ 7e-1 only, so
-     * this is the mode converged with the rest (the step test, xtol 1e-10,
-     * on Newton's quadratic convergence) */
-    assert_true(on < 1e-6);
-}
-
 /* ---- a factorization in place that cannot solve is redone ------------
  * E = F(e) + mu e^2 / 2, F' = atan, e = x - l^2, mu = 0.01: the branch x =
  * l^2, with H = 1 / (1 + e^2) + mu soft away from it. From (0, 0) (tangent
@@ -1571,7 +1470,6 @@ int main(void)
         cmocka_unit_test(test_crossings_seen_by_the_corrector),
         cmocka_unit_test(test_floor_keeps_the_factorization),
         cmocka_unit_test(test_crossing_inside_the_floor_band),
-        cmocka_unit_test(test_soft_mode_shift_undone),
         cmocka_unit_test(test_unusable_factorization_redone),
         cmocka_unit_test(test_descent_below_ftol_accepted),
     };

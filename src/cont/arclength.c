@@ -83,7 +83,7 @@ int tpc_tangent(tp_cont *c, const double *x, double lam, const double *txo, doub
     const int n = c->n;
     int rc = c->ops.dgrad_dlam(c->ops.ctx, x, lam, c->dg);
     if (rc) return rc;
-    rc = tpc_solve(c, c->dg, c->b);
+    rc = c->ops.solve(c->ops.ctx, c->dg, c->b);
     double bb = rc ? INFINITY : tpc_dot(c->b, c->b, n);
     const int first = c->w <= 0;
     if (first && isfinite(bb)) c->w = bb > 1e-300 ? 1.0 / bb : 1.0 / c->ops.nnode;
@@ -223,7 +223,6 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (slow && near) tp_count("cont.floor_chord", 1);
         if ((it == 0 && fresh) || undone == 1 || (slow && !near)) {
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
-            tpc_soft_forget(c);
             tp_count("cont.corrector_factor", 1);
             c->corr_neg = fi.neg;
             stale = 0;
@@ -242,8 +241,8 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         for (int i = 0; i < n; i++) N += tx0[i] * (x[i] - xp[i]);
         N = w * N + tl0 * (l - lp);
         /* Bordering: H a = g, H b = g_l, then the Schur complement. */
-        int brc = tpc_solve(c, g, a);
-        if (!brc) brc = tpc_solve(c, c->dg, b);
+        int brc = c->ops.solve(c->ops.ctx, g, a);
+        if (!brc) brc = c->ops.solve(c->ops.ctx, c->dg, b);
         /* A factorization in place that cannot solve (most often the failed
          * LL^T a natural-parameter fallback's descent stopped on) says
          * nothing of H here: refactor at the iterate before taking H as
@@ -252,13 +251,12 @@ int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, doub
         if (brc && stale) {
             tp_error_clear();
             if ((rc = c->ops.factor(c->ops.ctx, x, l, 0, &fi)) != TP_OK) return rc;
-            tpc_soft_forget(c);
             tp_count("cont.corrector_factor", 1);
             tp_count("cont.refactor_unusable", 1);
             c->corr_neg = fi.neg;
             stale = 0;
-            brc = tpc_solve(c, g, a);
-            if (!brc) brc = tpc_solve(c, c->dg, b);
+            brc = c->ops.solve(c->ops.ctx, g, a);
+            if (!brc) brc = c->ops.solve(c->ops.ctx, c->dg, b);
         }
         double den = brc ? NAN : tl0 - w * tpc_dot(tx0, b, n);
         double dl = brc ? NAN : (-N + w * tpc_dot(tx0, a, n)) / den;
@@ -303,11 +301,9 @@ tp_cont *tp_cont_create(const tp_cont_ops *ops, const tp_cont_opts *o, const dou
     c->n = ops->n;
     const size_t sz = sizeof(double) * (size_t)ops->n;
     double **bufs[] = { &c->x, &c->tx, &c->x_prev, &c->tx_prev, &c->xn, &c->txn, &c->g, &c->dg, &c->a,
-                        &c->b, &c->xp, &c->xk, &c->xbest, &c->warm, &c->soft, &c->soft_z };
+                        &c->b, &c->xp, &c->xk, &c->xbest, &c->warm };
     for (size_t k = 0; k < sizeof bufs / sizeof bufs[0]; k++)
         if (!(*bufs[k] = tp_malloc(sz))) { tp_cont_free(&c); return NULL; }
-    const int nev = o->nev > 16 ? 16 : o->nev;
-    if (nev > 0 && ops->eigs && !(c->evecs = tp_malloc(sz * (size_t)nev))) { tp_cont_free(&c); return NULL; }
     memcpy(c->x, x0, sz);
     memset(c->warm, 0, sz);
     c->lam = lam0;
@@ -321,7 +317,6 @@ void tp_cont_free(tp_cont **cp)
     if (!c) return;
     free(c->x); free(c->tx); free(c->x_prev); free(c->tx_prev); free(c->xn); free(c->txn);
     free(c->g); free(c->dg); free(c->a); free(c->b); free(c->xp); free(c->xk); free(c->xbest); free(c->warm);
-    free(c->evecs); free(c->soft); free(c->soft_z);
     free(c);
     *cp = NULL;
 }
@@ -331,13 +326,11 @@ double tp_cont_lambda(const tp_cont *c) { return c->lam; }
 const tp_cont_point *tp_cont_current(const tp_cont *c) { return &c->cur; }
 
 /* Energy, torque, eigenvalues and the count of negative eigenvalues, with
- * the factorization at the point left in place (stability.c); its lowest
- * eigenpair becomes the soft mode of the solves that follow (soft.c). */
+ * the factorization at the point left in place (stability.c). */
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt)
 {
     int k = c->o.nev > 16 ? 16 : c->o.nev;
-    int rc = tp_cont_count_negative(&c->ops, x, lam, k, pt->evals, c->evecs, &pt->nevals, &pt->neg);
-    tpc_soft_set(c, pt->nevals > 0 && !rc ? c->evecs : NULL, pt->nevals > 0 ? pt->evals[0] : 0);
+    int rc = tp_cont_count_negative(&c->ops, x, lam, k, pt->evals, NULL, &pt->nevals, &pt->neg);
     if (rc) return rc;
     pt->lam = lam;
     pt->E = c->ops.energy(c->ops.ctx, x, lam);
@@ -476,9 +469,7 @@ int tp_cont_step(tp_cont *c, tp_cont_point *pt, int *event, tp_reason *reason)
                 c->corr_neg = -1; /* its factorizations are the descent's own */
                 ln = c->lam + c->ds * c->tl;
                 for (int i = 0; i < n; i++) c->xn[i] = c->x[i] + c->ds * c->tx[i];
-                rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok);
-                tpc_soft_forget(c);
-                if (rc) return rc;
+                if ((rc = c->ops.minimize(c->ops.ctx, c->xn, ln, &iters, &res, &ok)) != TP_OK) return rc;
                 tp_count("cont.natural", 1);
                 /* Stopped below ftol by its own limit (its last step above
                  * xtol, the one more step its rule asks for not taken):

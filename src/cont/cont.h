@@ -73,9 +73,6 @@
 typedef struct tp_cont_ops {
     int n;                 /* length of x */
     double nnode;          /* RMS residual = sqrt(|g|^2 / nnode) (vertices for the tube) */
-    double shift;          /* s of the factorizations, H + s I (the tube's floor shift); 0: none.
-                              With eigenvalues, the continuation's solves take it back along a
-                              soft mode (soft.c) */
     void *ctx;
     double (*energy)(void *ctx, const double *x, double lam);
     /* Gradient at (x, lam) (constrained coordinates zero). Returns TP_OK. */

@@ -23,11 +23,6 @@ struct tp_cont {
     int corr_neg;                  /* inertia of the corrector's last fresh factorization (-1: none) */
     int corr_crossed;              /* the corrector stopped on it (TPC_STOP_ON_CROSSINGS) */
     double *warm;                  /* last critical mode (eigen warm start) */
-    double *evecs;                 /* a point's eigenvectors (nev x n, tpc_describe_at) */
-    double *soft, *soft_z;         /* the soft mode phi (unit) and F^-1 phi (soft.c) */
-    double soft_gain;              /* s / (1 - s phi.F^-1 phi) for the factorization in place */
-    int soft_on;                   /* phi set: the last point's lowest eigenvalue is near zero */
-    int soft_ready, soft_use;      /* soft_z is the factorization in place's; it is corrected */
     char why[240];                 /* the last rejection's reason */
 };
 
@@ -48,13 +43,5 @@ enum { TPC_FRESH = 1, TPC_KEEP_CONVERGED = 2, TPC_STOP_ON_CROSSINGS = 4 };
 int tpc_correct(tp_cont *c, const double *x0, double l0, const double *tx0, double tl0, double s, int flags,
                 double *x, double *lam, int *iters, double *res, int *ok);
 int tpc_describe_at(tp_cont *c, const double *x, double lam, tp_cont_point *pt);
-/* soft.c: the solves of the continuation with the floor shift taken back
- * along the soft mode. tpc_soft_set takes the lowest eigenpair of a
- * point's eigen-solve (phi NULL: none); tpc_soft_forget is called after
- * every factorization the continuation makes or causes; tpc_solve is
- * ops.solve with the correction. */
-void tpc_soft_set(tp_cont *c, const double *phi, double mu);
-void tpc_soft_forget(tp_cont *c);
-int tpc_solve(tp_cont *c, const double *y, double *v);
 
 #endif

@@ -106,7 +106,6 @@ static int test_fn(tp_cont *c, int kind, int kidx, const double *vref, double s,
      * inner sample's corrector starts fresh (TPC_FRESH), so nothing
      * depends on the factorization a sample leaves. */
     const int eig_first = kind != TP_EVENT_FOLD && c->ops.eigs;
-    tpc_soft_forget(c); /* the eigen-solve's or the inertia's factorization comes next */
     if (!eig_first) {
         if ((rc = c->ops.factor(c->ops.ctx, x, lam, 1, &fi)) != TP_OK) return rc;
         out->neg = fi.neg;
@@ -280,7 +279,6 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             int k = c->o.nev > 0 ? (c->o.nev > 16 ? 16 : c->o.nev) : 4;
             tp_factor_info fi;
             if ((rc = c->ops.factor(c->ops.ctx, ev->x, ev->lam, 1, &fi)) != TP_OK) goto out;
-            tpc_soft_forget(c);
             int got = c->ops.eigs(c->ops.ctx, ev->x, ev->lam, k, NULL, evals, evecs);
             if (got < 0) { rc = -got; goto out; }
             int j0 = 0;

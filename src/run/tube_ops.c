@@ -148,8 +148,8 @@ static int op_bsolve(void *ctx, const double *x, double lam, const double *col, 
 
 tp_cont_ops tp_tube_ops(tube_ctx *t)
 {
-    tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .shift = TP_SHIFT_FLOOR * t->r->u.ks,
-                      .ctx = t, .energy = op_energy, .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
+    tp_cont_ops o = { .n = 3 * t->r->mesh->nv, .nnode = t->r->mesh->nv, .ctx = t, .energy = op_energy,
+                      .gradient = op_grad, .dgrad_dlam = op_gl, .dE_dlam = op_El, .factor = op_factor,
                       .solve = op_solve, .eigs = t->r->cs.eigen_on ? op_eigs : NULL,
                       .factored = t->r->cs.eigen_on ? op_factored : NULL, .bsolve = op_bsolve,
                       .minimize = op_minimize };
