@@ -19,6 +19,7 @@
  *  - with factorizations of H + s I, a crossing inside (-s, 0) is counted
  *    from the eigenvalues: found, located, and a switched state with an
  *    eigenvalue there rejected as unstable;
+ *  - Newton whose damped step gains under 1% stops there when asked;
  *  - a factorization in place that cannot solve is redone at the iterate;
  *  - a descent stopped below ftol by its own limit is accepted.
  * The linear algebra is dense (an eigen-decomposition per factorization),
@@ -877,7 +878,7 @@ static void test_chord_newton(void **s)
         assert_true(res < 1e-12);
         fa += d.nfactor;
         d.nfactor = 0;
-        assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-12, 1e-12, 30, 1, &it, &res), TP_OK);
+        assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-12, 1e-12, 30, TP_NEWTON_CHORD, &it, &res), TP_OK);
         assert_true(res < 1e-12);
         fb += d.nfactor;
         double dist = 0;
@@ -900,7 +901,7 @@ static void test_chord_newton(void **s)
     const long fl0 = tp_counter_get("cont.newton_floor");
     d.nfactor = 0;
     const double P = P0 * 1.04;
-    assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-10, 1e-12, 30, 1, &it, &res), TP_OK);
+    assert_int_equal(tp_cont_newton(&ops, xb, P, 1e-10, 1e-12, 30, TP_NEWTON_CHORD, &it, &res), TP_OK);
     assert_true(res < 1e-10);
     assert_int_equal(d.nfactor, 1);
     assert_int_equal(tp_counter_get("cont.newton_floor"), fl0 + 1);
@@ -1315,6 +1316,55 @@ static void test_crossing_inside_the_floor_band(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- Newton that stalls stops (TP_NEWTON_STOP_STALLED) -------------
+ * E = u^2/2 + mu v^2/2, mu = -0.019, factorizations of H + 0.02 I: along v
+ * the step is -19 times Newton's (H + s I has 0.001 there), as on the
+ * switch's reference past a secondary event, where an eigenvalue of the
+ * unstable branch sits just below -s. From (1, -0.2 / mu) the damping
+ * finds a decrease only at a = 1/64 (u falls by a/1.02, the force along v
+ * grows by 19 a), 0.2% of the residual; the next step raises it at every
+ * length. The flag stops after the first: the same state and residual,
+ * one factorization and its failed line search (30 gradients) fewer. */
+#define STALL_MU (-0.019)
+static double st_E(const double *x, double l, void *p) { return 0.5 * x[0] * x[0] + 0.5 * STALL_MU * x[1] * x[1]; }
+static void st_g(const double *x, double l, double *g, void *p) { g[0] = x[0]; g[1] = STALL_MU * x[1]; }
+static void st_gl(const double *x, double l, double *g, void *p) { g[0] = g[1] = 0; }
+static double st_El(const double *x, double l, void *p) { return 0; }
+static void st_H(const double *x, double l, double *H, void *p)
+{
+    H[0] = 1;
+    H[1] = H[2] = 0;
+    H[3] = STALL_MU;
+}
+static void test_newton_stops_stalled(void **s)
+{
+    double xs[2][2], res[2];
+    int it[2], nf[2];
+    long stalled[2];
+    for (int k = 0; k < 2; k++) {
+        dense d = { .n = 2, .E = st_E, .g = st_g, .gl = st_gl, .El = st_El, .H = st_H, .floor = 0.02 };
+        tp_cont_ops ops = dense_ops(&d);
+        xs[k][0] = 1;
+        xs[k][1] = -0.2 / STALL_MU;
+        const long s0 = tp_counter_get("cont.newton_stalled");
+        assert_int_equal(tp_cont_newton(&ops, xs[k], 0.0, 1e-9, 1e-12, 10, k ? TP_NEWTON_STOP_STALLED : 0, &it[k],
+                                        &res[k]),
+                         TP_OK);
+        stalled[k] = tp_counter_get("cont.newton_stalled") - s0;
+        nf[k] = d.nfactor;
+    }
+    fprintf(stderr, "stalled Newton: %d factorizations, residual %.6e; stopped at the stall: %d, %.6e\n", nf[0],
+            res[0], nf[1], res[1]);
+    assert_int_equal(stalled[0], 0);
+    assert_int_equal(stalled[1], 1);
+    assert_int_equal(it[0], 1);
+    assert_int_equal(it[1], 1);
+    assert_int_equal(nf[1], 1);
+    assert_int_equal(nf[0], 2);
+    assert_true(res[0] == res[1] && xs[0][0] == xs[1][0] && xs[0][1] == xs[1][1]);
+    assert_true(res[1] > 1e-9 && res[1] < sqrt(1.04 / 2));
+}
+
 /* ---- a factorization in place that cannot solve is redone ------------
  * E = F(e) + mu e^2 / 2, F' = atan, e = x - l^2, mu = 0.01: the branch x =
  * l^2, with H = 1 / (1 + e^2) + mu soft away from it. From (0, 0) (tangent
@@ -1470,6 +1520,7 @@ int main(void)
         cmocka_unit_test(test_crossings_seen_by_the_corrector),
         cmocka_unit_test(test_floor_keeps_the_factorization),
         cmocka_unit_test(test_crossing_inside_the_floor_band),
+        cmocka_unit_test(test_newton_stops_stalled),
         cmocka_unit_test(test_unusable_factorization_redone),
         cmocka_unit_test(test_descent_below_ftol_accepted),
     };

@@ -39,10 +39,22 @@ static double rmsn(const double *v, int n, double nnode)
     return sqrt(s / nnode);
 }
 
-int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int chord,
+/* A full Newton step that the line search had to cut to TP_STALL_A or less
+ * and that lowered the residual by under TP_STALL_GAIN (relative) is the
+ * sign of a stall: the next iteration, refactored next to the same point,
+ * repeats it. The switch's reference on the unstable known branch past a
+ * secondary event did so for all its iterations: at 113k vertices the
+ * residual 1.876e-9 (ftol 1e-9) unchanged to four digits for seven
+ * iterations at a = 1.5e-5, at bend_p026's onset 3.715e-8 -> 3.711e-8 in
+ * nine at a = 4e-3 - 4e-6, each a factorization of an indefinite H and up
+ * to 30 gradients, and the stalled state is discarded (bend_switch.c). */
+#define TP_STALL_A (1.0 / 64)
+#define TP_STALL_GAIN 0.01
+
+int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int flags,
                    int *iters, double *res)
 {
-    const int n = ops->n;
+    const int n = ops->n, chord = flags & TP_NEWTON_CHORD;
     double *g = tp_malloc(sizeof(double) * n), *d = tp_malloc(sizeof(double) * n);
     double *xt = tp_malloc(sizeof(double) * n), *g0 = chord ? tp_malloc(sizeof(double) * n) : NULL;
     if (!g || !d || !xt || (chord && !g0)) { free(g); free(d); free(xt); free(g0); return TP_ERR_NOMEM; }
@@ -102,9 +114,15 @@ int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, d
         tp_log(2, "  cont newton %3d  residual %.3e -> %.3e  step %.3e  a %.3g  neg %d\n", it + 1, r, rt, step, a,
                fi.neg);
         memcpy(x, xt, sizeof(double) * n);
+        const double gain = (r - rt) / r;
         r = rt;
         *iters = it + 1;
         tp_count("cont.newton_iter", 1);
+        if ((flags & TP_NEWTON_STOP_STALLED) && !(r < ftol) && a <= TP_STALL_A && gain < TP_STALL_GAIN) {
+            tp_log(2, "  cont newton: stalled (step cut to %.3g for a residual %.2g%% lower)\n", a, 100 * gain);
+            tp_count("cont.newton_stalled", 1);
+            break;
+        }
     }
     *res = r;
     free(g); free(d); free(xt); free(g0);

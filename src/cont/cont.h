@@ -249,12 +249,15 @@ int tp_cont_switch(const tp_cont_ops *ops, const tp_cont_opts *o, const tp_event
                    double *x_out, int *found, double *E_out);
 
 /* Newton on g(x, lam) = 0 at fixed lam (any equilibrium: the step is the
- * plain Newton step, damped by halving while the RMS residual grows). With
- * chord != 0 an iteration first tries a step on the last factorization and
- * refactors only when that step does not halve the residual, unless the
- * residual is below ftol and that step below xtol: converged at the
- * round-off floor (branch.c). */
-int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int chord,
+ * plain Newton step, damped by halving while the RMS residual grows).
+ * Flags: TP_NEWTON_CHORD, an iteration first tries a step on the last
+ * factorization and refactors only when that step does not halve the
+ * residual, unless the residual is below ftol and that step below xtol:
+ * converged at the round-off floor; TP_NEWTON_STOP_STALLED, it stops above
+ * ftol after a full step that the damping cut to 1/64 or less for a gain
+ * under 1% (counted "cont.newton_stalled"; branch.c). */
+enum { TP_NEWTON_CHORD = 1, TP_NEWTON_STOP_STALLED = 2 };
+int tp_cont_newton(const tp_cont_ops *ops, double *x, double lam, double ftol, double xtol, int maxit, int flags,
                    int *iters, double *res);
 
 #endif

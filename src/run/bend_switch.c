@@ -42,7 +42,8 @@
  * singular past a many-fold onset and the residual creeps (bend_p026 at
  * 26k: 3.7e-8 against ftol 1e-9 after 30 iterations, at both bifurcations,
  * 23 and 30 factorizations, each an LDL^T on that unstable branch). Ten
- * iterations tell the two apart. */
+ * iterations tell the two apart, and a creep whose damped step gains under
+ * 1% stops at once (TP_NEWTON_STOP_STALLED, branch.c). */
 #define TP_REF_MAXIT 10
 
 static void reference_predict(const tp_cont *c, int n, int k, double h, double *x, double *prev)
@@ -121,7 +122,8 @@ static int follow_reference(bend *b, tp_cont *c, const tp_event *ev, cJSON *e, i
                 break;
             }
             reference_predict(c, n, k, (ev->lam + dl - l0) / TP_REF_STEPS, xref, xp);
-            rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, TP_REF_MAXIT, 1, &it, &res);
+            rc = tp_cont_newton(&b->ops, xref, lk, b->co.ftol, b->co.xtol, TP_REF_MAXIT,
+                                TP_NEWTON_CHORD | TP_NEWTON_STOP_STALLED, &it, &res);
             if (!rc && !(res < b->co.ftol)) {
                 noref = "unconverged";
                 tp_run_warn(r, "event %d: following the known branch, Newton stalled at theta %.6f deg "
