@@ -1322,7 +1322,7 @@ static void test_crossing_inside_the_floor_band(void **s)
  * switch's reference past a secondary event, where an eigenvalue of the
  * unstable branch sits just below -s. From (1, -0.2 / mu) the damping
  * finds a decrease only at a = 1/64 (u falls by a/1.02, the force along v
- * grows by 19 a), 0.2% of the residual; the next step raises it at every
+ * grows by 19 a), 0.15% of the residual; the next step raises it at every
  * length. The flag stops after the first: the same state and residual,
  * one factorization and its failed line search (30 gradients) fewer. */
 #define STALL_MU (-0.019)
