@@ -165,7 +165,12 @@ static void test_wrinkling(void **s)
     c.switch_follow = 40;
     cJSON *ev3, *sum3, *e3 = run_wrinkling(&c, "build/test-runs/wrinkling_follow", &ev3, &sum3);
     cJSON *sw3 = cJSON_GetObjectItem(e3, "switch");
-    assert_int_equal(cJSON_GetObjectItem(sw3, "signs_followed")->valueint, 1);
+    /* one sign where the critical mode is antisymmetric (its signs mirror
+     * images, at the fundamental branch's symmetric state), else both:
+     * which of the onset's nearly degenerate pair is critical is round-off */
+    cJSON *res3 = cJSON_GetObjectItem(e3, "mode_resolved");
+    const double par3 = cJSON_GetObjectItem(res3 ? res3 : e3, res3 ? "parity" : "mode_parity")->valuedouble;
+    assert_int_equal(cJSON_GetObjectItem(sw3, "signs_followed")->valueint, par3 < -0.99 ? 1 : 2);
     assert_int_equal(cJSON_GetObjectItem(sw3, "signs_relaxed")->valueint, 0);
     assert_true(cJSON_GetObjectItem(sw3, "follow_points")->valueint >= 1);
     assert_rel(cJSON_GetObjectItem(sw3, "M_hat")->valuedouble, cJSON_GetObjectItem(sw, "M_hat")->valuedouble, 1e-7);
