@@ -743,6 +743,78 @@ static void test_locate_across_a_jump(void **s)
     tp_cont_free(&c);
 }
 
+/* ---- a location across a change of family -----------------------------
+ * Two families of equilibria, y = 0 and u = l + F delta (delta = 0.01),
+ * with E = (u - l - F delta)^2/2 + k(u - l) y^2/2: the curvature along y
+ * is the state's, k = 0.5 (stable) on family 0 and -0.1 (unstable) on
+ * family 1 (u - l above delta/2). Which family a corrector reaches is the
+ * global F, a stand-in for the path of its Newton iterations. A point on
+ * family 0, a step onto family 1 (its end has a negative eigenvalue: a
+ * 0 -> 1 event), then the location with F = 0: as at 113k vertices (b4 at
+ * 23.07 deg), where the step's chord corrector and the samples' fresh ones
+ * reached different families, no sample crosses zero (f = 0.5 inside,
+ * -0.1 at the far end), and the samples' lambda as s tends to the far end
+ * is family 0's, delta / 2 off the end's - never within the tolerance.
+ * The bracket in s must end it (to event_tol), located and marked a
+ * jump, where the lambda test alone ran the 60 evaluations and stopped
+ * unlocated. */
+static int fam_F;
+static double fam_k(const double *x, double l) { return x[0] - l > 0.005 ? -0.1 : 0.5; }
+static double fam_E(const double *x, double l, void *p)
+{
+    const double e = x[0] - l - fam_F * 0.01;
+    return 0.5 * e * e + 0.5 * fam_k(x, l) * x[1] * x[1];
+}
+static void fam_g(const double *x, double l, double *g, void *p)
+{
+    g[0] = x[0] - l - fam_F * 0.01;
+    g[1] = fam_k(x, l) * x[1];
+}
+static void fam_gl(const double *x, double l, double *g, void *p) { g[0] = -1; g[1] = 0; }
+static double fam_El(const double *x, double l, void *p) { return -(x[0] - l - fam_F * 0.01); }
+static void fam_H(const double *x, double l, double *H, void *p)
+{
+    H[0] = 1;
+    H[1] = H[2] = 0;
+    H[3] = fam_k(x, l);
+}
+static void test_locate_across_families(void **s)
+{
+    dense d = { .n = 2, .E = fam_E, .g = fam_g, .gl = fam_gl, .El = fam_El, .H = fam_H };
+    tp_cont_ops ops = dense_ops(&d);
+    tp_cont_opts o = base_opts();
+    o.event_tol = 1e-6;
+    const double x0[2] = { 0, 0 };
+    fam_F = 0;
+    tp_cont *c = tp_cont_create(&ops, &o, x0, 0.0);
+    assert_non_null(c);
+    tp_cont_point pt;
+    tp_reason why;
+    int ev;
+    assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+    assert_int_equal(ev, TP_EVENT_NONE);
+    fam_F = 1;
+    assert_int_equal(tp_cont_step(c, &pt, &ev, &why), TP_OK);
+    assert_int_equal(ev, TP_EVENT_BIFURCATION);
+    fam_F = 0;
+    tp_event e;
+    assert_int_equal(tp_cont_locate(c, TP_EVENT_BIFURCATION, &e), TP_OK);
+    fprintf(stderr, "families: located %d after %d evaluations at %.9g, bracket %.9g - %.9g (end %.9g), f %.3g %.3g, "
+            "jump %d\n", e.located, e.iterations, e.lam, e.lam_bracket[0], e.lam_bracket[1], tp_cont_lambda(c),
+            e.f_bracket[0], e.f_bracket[1], e.jump);
+    assert_true(e.located);
+    assert_true(e.jump);
+    assert_true(e.iterations < 40); /* a bisection from ds ~ 0.07 to 1e-6 of lambda ~ 0.1: ~17 */
+    /* the bracket's lambdas stay apart (the far end is family 1's point,
+     * 0.005 below family 0's there): the lambda test could not end it */
+    assert_true(fabs(e.lam_bracket[1] - e.lam_bracket[0]) > 1e-3);
+    /* the located point: the last sample, next to the change */
+    assert_true(e.lam == e.lam_bracket[0]);
+    assert_true(e.f_bracket[0] > 0.4 && e.f_bracket[1] < 0);
+    tp_event_clear(&e);
+    tp_cont_free(&c);
+}
+
 /* The location's bracket ends are the two accepted points. Correcting to the
  * far end again is not needed, and it can fail where the step's own
  * corrector succeeded (a fresh Newton corrector against the step's chord
@@ -1512,6 +1584,7 @@ int main(void)
         cmocka_unit_test(test_bifurcation_on_a_step),
         cmocka_unit_test(test_locate_bracket_end_is_the_step),
         cmocka_unit_test(test_locate_across_a_jump),
+        cmocka_unit_test(test_locate_across_families),
         cmocka_unit_test(test_envelope),
         cmocka_unit_test(test_chord_newton),
         cmocka_unit_test(test_stop_flag),

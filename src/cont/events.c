@@ -10,9 +10,10 @@
  *    eigen-solver, the inertia alone (a sign), i.e. bisection;
  *  - fold: the lambda part of the tangent, tl(s).
  * Illinois regula falsi keeps a bracket [s_lo, s_hi] with opposite signs and
- * stops when the lambdas at its ends differ by less than event_tol
- * max(|lambda|, 1e-8), or after 60 evaluations ("cont.locate_iter"); the
- * located point is the end with the smaller |f|. Where the same end has
+ * stops when the lambdas at its ends, or the ends' s, differ by less than
+ * event_tol max(|lambda|, 1e-8), or after 60 evaluations
+ * ("cont.locate_iter"); the located point is the end with the smaller |f|.
+ * Where the same end has
  * been replaced TP_LOCATE_CREEP times in a row despite Illinois's halving
  * of the other's f, the next sample bisects ("cont.locate_bisect"): the
  * secant creeps there, as it does from an end whose f is an outlier (113k's
@@ -202,7 +203,16 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             rc = TP_ERR_INTERRUPTED;
             goto out;
         }
-        if (fabs(hi.lam - lo.lam) <= c->o.event_tol * fmax(fabs(hi.lam), 1e-8) && it > 0) {
+        /* The lambdas within the tolerance, or the bracket in s (whose
+         * predictors differ by at most tl ds <= ds in lambda): on a smooth
+         * branch the first comes first; the second ends a location whose
+         * two sides lie on different families of states, where the samples'
+         * lambda next to an end does not tend to that end's (113k's b4 at
+         * 23.07 deg: samples 8.8e-7 short of the accepted point's lambda
+         * as s reached it to 1e-9, f +4.57e-8 against -2.39e-7: 33 of
+         * the 60 evaluations in 22 minutes when it was stopped). */
+        const double ltol = c->o.event_tol * fmax(fabs(hi.lam), 1e-8);
+        if ((fabs(hi.lam - lo.lam) <= ltol || shi - slo <= ltol) && it > 0) {
             ev->located = 1;
             break;
         }
@@ -224,9 +234,11 @@ int tp_cont_locate(tp_cont *c, int kind, tp_event *ev)
             if ((rc = test_fn(c, kind, kidx, vref, s, x, evals, evecs, &mid)) != TP_OK) goto out;
         }
         if (!mid.ok) break;
-        /* The sample nearest the crossing; with f a sign (no eigenvalues)
-         * the latest, each lying inside the bracket left by the last. */
-        if (fabs(mid.f) < best || !ev->x || !continuous) {
+        /* The sample nearest the crossing, the latest of equals (across a
+         * change of family f can be the same at every sample: the latest
+         * is next to the change); with f a sign (no eigenvalues) the
+         * latest, each lying inside the bracket left by the last. */
+        if (fabs(mid.f) <= best || !ev->x || !continuous) {
             best = fabs(mid.f);
             memcpy(xb, x, sizeof(double) * n);
             ev->lam = mid.lam;
