@@ -388,6 +388,20 @@ static double e_Pcr(const elastica *el)
     return 4 * el->EI / (el->h * el->h) * pow(sin(M_PI / (4 * el->N + 2)), 2);
 }
 
+/* The N = 40 elastica (Lc = 1) as a dense problem, into the caller's el,
+ * d (which ops points at) and ops, with the options of its location tests
+ * (steps 0.3 - 0.5, lambda up to 5). */
+static void elastica40(elastica *el, dense *d, tp_cont_ops *ops, tp_cont_opts *o)
+{
+    *el = (elastica){ .N = 40, .EI = 1.0, .h = 1.0 / 40 };
+    *d = (dense){ .n = el->N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = el };
+    *ops = dense_ops(d);
+    *o = base_opts();
+    o->ds0 = 0.3;
+    o->ds_max = 0.5;
+    o->lam_max = 5;
+}
+
 /* Continues the elastica from P = 0.5 until a step crosses a bifurcation and
  * locates it into *e (found in *found). With poison, every gradient at that
  * step's lambda is NaN from then on (d->poison_lam). Returns the continuation,
@@ -567,11 +581,11 @@ static void test_switch_polish_undone(void **s)
 
 static void test_elastica_pitchfork(void **s)
 {
-    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 }; /* Lc = 1 */
-    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
-    tp_cont_ops ops = dense_ops(&d);
-    tp_cont_opts o = base_opts();
-    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    elastica el;
+    dense d;
+    tp_cont_ops ops;
+    tp_cont_opts o;
+    elastica40(&el, &d, &ops, &o);
     const double Pcr = e_Pcr(&el);
     const double Pcont = M_PI * M_PI * el.EI / 4; /* pi^2 EI / L^2 with L = 2 Lc = 2 */
     int found;
@@ -714,11 +728,11 @@ static void test_bifurcation_on_a_step(void **s)
  * is 17). Pure Illinois took 60, the cap, and stopped unlocated. */
 static void test_locate_across_a_jump(void **s)
 {
-    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
-    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
-    tp_cont_ops ops = dense_ops(&d);
-    tp_cont_opts o = base_opts();
-    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    elastica el;
+    dense d;
+    tp_cont_ops ops;
+    tp_cont_opts o;
+    elastica40(&el, &d, &ops, &o);
     o.event_tol = 1e-6; /* the scenes' analysis.event_tol */
     const double Pcr = e_Pcr(&el);
     d.jump = 0.5;
@@ -824,11 +838,11 @@ static void test_locate_across_families(void **s)
  * one, and must still narrow the bracket to the event tolerance. */
 static void test_locate_bracket_end_is_the_step(void **s)
 {
-    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
-    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
-    tp_cont_ops ops = dense_ops(&d);
-    tp_cont_opts o = base_opts();
-    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    elastica el;
+    dense d;
+    tp_cont_ops ops;
+    tp_cont_opts o;
+    elastica40(&el, &d, &ops, &o);
     const double Pcr = e_Pcr(&el);
     int found;
     tp_event e;
@@ -850,11 +864,11 @@ static void test_locate_bracket_end_is_the_step(void **s)
  * same), and the location still finds the closed-form critical load. */
 static void test_stop_flag(void **s)
 {
-    elastica el = { .N = 40, .EI = 1.0, .h = 1.0 / 40 };
-    dense d = { .n = el.N, .E = e_E, .g = e_g, .gl = e_gl, .El = e_El, .H = e_H, .p = &el };
-    tp_cont_ops ops = dense_ops(&d);
-    tp_cont_opts o = base_opts();
-    o.ds0 = 0.3; o.ds_max = 0.5; o.lam_max = 5;
+    elastica el;
+    dense d;
+    tp_cont_ops ops;
+    tp_cont_opts o;
+    elastica40(&el, &d, &ops, &o);
     volatile int flag = 0;
     tp_cont_opts os = o;
     os.stop = &flag;
