@@ -12,16 +12,16 @@
  * Illinois regula falsi keeps a bracket [s_lo, s_hi] with opposite signs and
  * stops when the lambdas at its ends, or the ends' s, differ by less than
  * event_tol max(|lambda|, 1e-8), or after 60 evaluations
- * ("cont.locate_iter"); the located point is the end with the smaller |f|.
- * Where the same end has
- * been replaced TP_LOCATE_CREEP times in a row despite Illinois's halving
- * of the other's f, the next sample bisects ("cont.locate_bisect"): the
- * secant creeps there, as it does from an end whose f is an outlier (113k's
- * soft phase mode: a sample on a nearby family of states, f 2.5e-8 between
- * ends of 8e-10 and -4.8e-9) or across a jump of f (the corrector landing
- * on one family of states on one side and another on the other, where f
- * never passes zero: then the located point is the jump, to the tolerance,
- * and ev->jump says so).
+ * ("cont.locate_iter"); the located point is the inner sample of smallest
+ * |f| (the latest of equals), or the nearer end where there is none. Where
+ * the same end has been replaced TP_LOCATE_CREEP times in a row despite
+ * Illinois's halving of the other's f, the next sample bisects
+ * ("cont.locate_bisect"): the secant creeps there, as it does from an end
+ * whose f is an outlier (113k's soft phase mode: a sample on a nearby
+ * family of states, f 2.5e-8 between ends of 8e-10 and -4.8e-9) or across
+ * a jump of f (the corrector landing on one family of states on one side
+ * and another on the other, where f never passes zero: then the located
+ * point is the jump, to the tolerance, and ev->jump says so).
  *
  * Failure modes: a corrector failure inside the bracket (no convergence, or
  * a numerical failure such as a singular bordered system) is retried aside,
